@@ -79,6 +79,7 @@ the bus and the outputs about 4 us.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import os
 import sys
@@ -207,6 +208,10 @@ class Plant:
     def _build_tires(self, friction_scale: float) -> None:
         v = self.vehicle
         self.tire_params = TireParams.load(v.tire_path)
+        if v.tire.cornering_stiffness_scale != 1.0:
+            s = self.tire_params.scaling
+            self.tire_params = dataclasses.replace(
+                self.tire_params, scaling=dataclasses.replace(s, LKY=s.LKY * v.tire.cornering_stiffness_scale))
         mu = v.surface.friction_coefficient * friction_scale
         self.tires = []
         for c in CORNERS:

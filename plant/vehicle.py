@@ -99,6 +99,9 @@ class TireSetup:
     rear_mu_scale: float = param("1", min=0.1, max=2.0, default=1.0)
     slip_low_speed_mps: float = param("m/s", min=0.1, max=10.0, default=1.0,
                                       doc="floor of |vx| in the slip-ratio and slip-angle denominators")
+    cornering_stiffness_scale: float = param("1", min=0.3, max=3.0, default=1.0,
+                                             doc="scale on the tire file's cornering stiffness (its LKY): "
+                                                 "a tire-to-tire or wear difference, the diagnosis's recalibration")
 
 
 @dataclass(frozen=True)

@@ -220,7 +220,8 @@ def _toml_safe(value):
 
 
 def simulate(maneuver, setup: SimulationSetup = SimulationSetup(), *, run_id: str | None = None,
-             vehicle=None, extra_metadata: dict | None = None, brake_controller=None) -> SimulationResult:
+             vehicle=None, extra_metadata: dict | None = None, brake_controller=None,
+             record: tuple[str, ...] | None = None) -> SimulationResult:
     """Run ``maneuver`` on the plant with the controllers of ``setup``.
 
     Parameters
@@ -233,6 +234,10 @@ def simulate(maneuver, setup: SimulationSetup = SimulationSetup(), *, run_id: st
         Use this vehicle instead of loading ``setup.vehicle_file``.
     brake_controller : Controller, optional
         Writes the brake pressure commands when ``setup.esc == 'recorded'``.
+    record : tuple of str, optional
+        Record only these channels (default every output): sampling is a
+        Python loop per channel, so a fast 1 kHz log of a few channels asks
+        for them.
 
     Returns
     -------
@@ -253,6 +258,8 @@ def simulate(maneuver, setup: SimulationSetup = SimulationSetup(), *, run_id: st
         names = list(plant.output_names)
         for c in controllers:
             names += [n for n in getattr(c, "states", {}) if n not in names]
+        if record is not None:
+            names = [n for n in names if n in set(record)]
         capacity = int(maneuver.duration_s * setup.output_rate_hz) + 2
         recorder = Recorder(names, capacity)
         states = [c.states for c in controllers if getattr(c, "states", None)]

@@ -381,6 +381,16 @@ class DaqChain:
     devices: tuple[Device, ...] = DEVICES
     noise: float = 1.0
 
+    def stated_antialias(self) -> tuple[tuple[str, int, float], ...]:
+        """The logger's anti-alias filters as its configuration sheet states them: (channel, order, cutoff Hz).
+
+        A test engineer knows them, so the recording's ``measurement`` record
+        states them, and an analysis can read a simulation through the same
+        filter (at the maneuver frequencies it is a delay of
+        :attr:`Device.group_delay_s`; on an ESC pressure step it is not).
+        """
+        return tuple((c.name, 2, d.cutoff_hz) for d in self.devices if d.antialias for c in d.channels)
+
     def campaign_state(self, rng: np.random.Generator) -> dict:
         """Per-campaign draws: the devices' clock phases and the channels' campaign biases (fixed order)."""
         phases = {d.name: (0.0 if d.name == "robot" else float(rng.uniform(0.0, 1.0 / d.rate_hz)))
@@ -436,9 +446,9 @@ class DaqChain:
         return assemble(columns)
 
 
-def antialias(x: np.ndarray, cutoff_hz: float, rate_hz: float) -> np.ndarray:
-    """Causal 2nd-order Butterworth low-pass, started at rest at the first value."""
-    sos = signal.butter(2, cutoff_hz, btype="low", fs=rate_hz, output="sos")
+def antialias(x: np.ndarray, cutoff_hz: float, rate_hz: float, order: int = 2) -> np.ndarray:
+    """Causal Butterworth low-pass (2nd order by default), started at rest at the first value."""
+    sos = signal.butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
     zi = signal.sosfilt_zi(sos) * x[0]
     return signal.sosfilt(sos, x, zi=zi)[0]
 
@@ -453,6 +463,19 @@ def assemble(columns: Mapping[str, tuple[np.ndarray, np.ndarray]]) -> pd.DataFra
         data[name] = col
     order = [c.name for c in catalog.CHANNELS.values() if c.name in data]
     return pd.DataFrame({n: data[n] for n in order}, index=pd.Index(all_ns / 1e9, name=catalog.TIME))
+
+
+def stated_accel_frame(effects: Mapping[str, Mapping[str, object]]) -> str:
+    """The ``accel_frame`` the recording states: ``body``, or ``corrected`` when an
+    ``accelerometer_gravity.gravity_scale`` effect is given.
+
+    That effect is the classic set-up error: the logger is configured (and the
+    record says) that the accelerations are gravity-corrected, level-frame
+    values, while the sensor's readings carry the share ``gravity_scale`` of
+    gravity through roll and pitch. Its mounting tilt (``mount_roll``,
+    ``mount_pitch``) is unstated on a body-frame recording.
+    """
+    return "corrected" if "gravity_scale" in effects.get("accelerometer_gravity", {}) else "body"
 
 
 def true_sensor_model(stated_position_m, nominal_cg, true_cg, effects: Mapping[str, Mapping[str, object]],

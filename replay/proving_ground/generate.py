@@ -155,8 +155,9 @@ def record_run(job: RunJob) -> RecordedRun:
         model = D.true_sensor_model(job.sensor_position_m, nominal_cg, true_cg, effects, g)
         chain = D.DaqChain(noise=job.noise)
         frame = chain.record(ideal, model, job.daq_state, rng)
-        measurement = Measurement(sensor_position_m=tuple(job.sensor_position_m), accel_frame="body",
-                                  convention="iso")
+        measurement = Measurement(sensor_position_m=tuple(job.sensor_position_m),
+                                  accel_frame=D.stated_accel_frame(effects), convention="iso",
+                                  antialias=chain.stated_antialias())
         write_run(job.output, frame, run_metadata(job), measurement)
     except TrackreplayError as exc:
         from replay.batch import JobError

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -137,11 +138,16 @@ class Measurement:
         plane (a simulation's ideal values).
     convention : {'iso', 'sae'}
         Axis convention of the source before import (data are ISO after it).
+    antialias : tuple of (str, int, float)
+        The logger's stated anti-alias filter of channels: (catalog name,
+        order, cutoff Hz) of a Butterworth low-pass run causally before
+        sampling. A channel not listed has none stated.
     """
 
     sensor_position_m: tuple[float, float, float] | None = None
     accel_frame: str = "body"
     convention: str = "iso"
+    antialias: tuple[tuple[str, int, float], ...] = ()
 
     def __post_init__(self):
         if self.accel_frame not in ACCEL_FRAMES:
@@ -150,6 +156,18 @@ class Measurement:
             raise ValueError(f"convention must be 'iso' or 'sae', got {self.convention!r}")
         if self.sensor_position_m is not None and len(self.sensor_position_m) != 3:
             raise ValueError("sensor_position_m needs 3 values")
+        for name, order, cutoff in self.antialias:
+            if not (isinstance(order, int) and 1 <= order <= 8):
+                raise ValueError(f"anti-alias filter order of {name} must be 1..8, got {order!r}")
+            if not (isinstance(cutoff, (int, float)) and math.isfinite(cutoff) and cutoff > 0.0):
+                raise ValueError(f"anti-alias cutoff of {name} must be a positive frequency, got {cutoff!r}")
+
+    def filter_of(self, channel: str) -> tuple[int, float] | None:
+        """(order, cutoff Hz) of ``channel``'s stated anti-alias filter, or None."""
+        for name, order, cutoff in self.antialias:
+            if name == channel:
+                return order, cutoff
+        return None
 
     @classmethod
     def ideal(cls) -> "Measurement":
@@ -160,11 +178,21 @@ class Measurement:
         out = {"accel_frame": self.accel_frame, "convention": self.convention}
         if self.sensor_position_m is not None:
             out["sensor_position_m"] = ",".join(repr(float(v)) for v in self.sensor_position_m)
+        if self.antialias:
+            out["antialias"] = ",".join(f"{n}={int(k)}@{float(f)!r}" for n, k, f in self.antialias)
         return out
 
     @classmethod
     def from_record(cls, record: Mapping[str, str]) -> "Measurement":
         pos = record.get("sensor_position_m")
         position = tuple(float(v) for v in pos.split(",")) if pos else None
+        filters = []
+        for item in filter(None, record.get("antialias", "").split(",")):
+            name, _, spec = item.partition("=")
+            order, _, cutoff = spec.partition("@")
+            try:
+                filters.append((name.strip(), int(order), float(cutoff)))
+            except ValueError:
+                raise ValueError(f"antialias: {item!r} is not NAME=ORDER@CUTOFF_HZ") from None
         return cls(sensor_position_m=position, accel_frame=record.get("accel_frame", "body"),
-                   convention=record.get("convention", "iso"))
+                   convention=record.get("convention", "iso"), antialias=tuple(filters))

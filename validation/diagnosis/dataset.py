@@ -28,7 +28,22 @@ STEERING = catalog.get("steering_wheel_angle").name
 LATERAL_ACCELERATION = catalog.get("lateral_acceleration").name
 SPEED = catalog.get("speed").name
 
+#: Channels zeroed per run over the straight running before the steer, in the recording and in every
+#: simulation alike: their instruments are zeroed before each run on the track (ride-height roll and
+#: pitch on a pad that is never quite flat, caliper pressure transducers), so their offset is not motion.
+ZEROED_CHANNELS = tuple(catalog.get(n).name for n in (
+    "roll_angle", "pitch_angle", "brake_pressure_fl", "brake_pressure_fr", "brake_pressure_rl", "brake_pressure_rr"))
+
+#: Channels switched by the model's ESC: where they step, a switch :data:`SWITCH_TIMING_S` earlier
+#: or later is within what a closed-loop replay can reproduce (the model's ESC crosses its thresholds
+#: near, not at, the instants the car's did), so the residual there is weighted by
+#: ``sqrt(floor^2 + (SWITCH_TIMING_S * slope)^2)``, slope recorded.
+SWITCHED_CHANNELS = tuple(catalog.get(n).name for n in (
+    "brake_pressure_fl", "brake_pressure_fr", "brake_pressure_rl", "brake_pressure_rr"))
+SWITCH_TIMING_S = 0.01
+
 EVAL_RATE_HZ = 50.0      # the residual is compared on this uniform base (dynamics below 10 Hz)
+
 LEAD_IN_S = 0.5          # the comparison starts this long before the steer start
 QUIET_MARGIN_S = 0.15    # the noise floor uses the straight running up to this long before the steer
 ESC_REPLAY = "thesis"    # a run recorded with ESC on is replayed with the model's ESC, closed loop
@@ -80,6 +95,16 @@ class Observation:
         Channel -> (times, values) at the recording's own rate.
     quiet : tuple of float
         The straight running before the steer (the noise-floor window), s.
+    measurement : replay.runfile.Measurement
+        How the recording was measured (stated sensor position, frame, latencies).
+    entry_speed_mps : float or None
+        Mean recorded speed over ``quiet`` (the held entry speed; averaging
+        keeps one sample's noise out of a near-limit run), m/s.
+    zero_offsets : dict
+        Channel -> the recorded mean over ``quiet`` taken off ``values``
+        (:data:`ZEROED_CHANNELS`), SI.
+    slopes : dict
+        Channel -> recorded rate of change on ``t`` (:data:`SWITCHED_CHANNELS`), SI/s.
     """
 
     info: RunInfo
@@ -89,6 +114,28 @@ class Observation:
     values: dict
     native: dict
     quiet: tuple[float, float]
+    measurement: object = None
+    entry_speed_mps: float | None = None
+    zero_offsets: dict = None
+    slopes: dict = None
+
+    def sigma(self, channel: str, floor: float) -> np.ndarray | float:
+        """The residual's standard deviation per base sample: the noise floor, widened where a
+        switched channel steps (:data:`SWITCHED_CHANNELS`)."""
+        slope = (self.slopes or {}).get(channel)
+        if slope is None:
+            return floor
+        return np.sqrt(floor * floor + (SWITCH_TIMING_S * slope) ** 2)
+
+    def sample_times(self) -> dict[str, np.ndarray]:
+        """Channel -> the recording's own sample times that bracket the base (for reading a simulation alike)."""
+        out = {}
+        for name, (tt, _) in self.native.items():
+            if name in self.values:
+                i = max(int(np.searchsorted(tt, self.t[0])) - 1, 0)
+                j = min(int(np.searchsorted(tt, self.t[-1])) + 1, tt.size)
+                out[name] = tt[i:j]
+        return out
 
 
 def load_runs(paths: list[str]) -> list[RunInfo]:
@@ -167,6 +214,7 @@ def observe(info: RunInfo) -> Observation:
     with open_run(info.path) as run:
         present = [n for n in DIAGNOSIS_CHANNELS if n in run.channels]
         cols = run.columns(sorted({run.channels[n].topic for n in present}))
+        measurement = run.measurement
     native = {}
     for name in present:
         ns, x = cols[name]
@@ -183,4 +231,22 @@ def observe(info: RunInfo) -> Observation:
     t = begin + np.arange(n) / EVAL_RATE_HZ
     values = {name: np.interp(t, tt, xx) for name, (tt, xx) in native.items()}
     quiet = (t_first + 0.1, max(t_first + 0.3, start - QUIET_MARGIN_S))
-    return Observation(info, t, rec.t0, start, values, native, quiet)
+    offsets = {}
+    for name in ZEROED_CHANNELS:
+        if name in values:
+            offsets[name] = quiet_mean(t, values[name], quiet)
+            values[name] = values[name] - offsets[name]
+    entry = None
+    if SPEED in native:
+        ts, vs = native[SPEED]
+        held = (ts >= quiet[0]) & (ts <= quiet[1])
+        entry = float(np.mean(vs[held])) if held.sum() >= 5 else None
+    slopes = {name: np.interp(t, native[name][0], np.gradient(native[name][1], native[name][0]))
+              for name in SWITCHED_CHANNELS if name in native and native[name][0].size > 2}
+    return Observation(info, t, rec.t0, start, values, native, quiet, measurement, entry, offsets, slopes)
+
+
+def quiet_mean(t: np.ndarray, x: np.ndarray, quiet: tuple[float, float]) -> float:
+    """Mean of ``x`` over the quiet window (0 when the window holds fewer than 3 samples)."""
+    m = (t >= quiet[0]) & (t <= quiet[1]) & np.isfinite(x)
+    return float(np.mean(x[m])) if m.sum() >= 3 else 0.0

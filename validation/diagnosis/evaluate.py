@@ -1,10 +1,14 @@
 """Replay recordings through a vehicle object, in process, over a process pool.
 
 :func:`replay_on_base` does what :func:`replay.replaying.replay` does (the recorded
-hand-wheel angle drives the plant, from the recorded initial speed, with the same
-hold-or-coast plan and input lead), but with a :class:`plant.vehicle.Vehicle` given as
-an object, and it returns the simulated channels on the recording's comparison base
-(no files). Jobs cross process boundaries as plain data (the vehicle as its TOML dict).
+hand-wheel angle drives the plant, with the same hold-or-coast plan and input lead),
+but with a :class:`plant.vehicle.Vehicle` given as an object, from the mean held
+entry speed, and it returns the simulated channels as the recording's instruments
+would have logged them (:mod:`.sensor`: stated sensor position and frame, the
+hypothesis's measurement mechanisms, the stated latencies), zeroed like the
+recording (:data:`~validation.diagnosis.dataset.ZEROED_CHANNELS`), on the
+recording's comparison base (no files). Jobs cross process boundaries as plain data
+(the vehicle as its TOML dict).
 
 A replay that diverges (a candidate at an extreme value can spin the car) returns
 NaN: the fit treats it as a very poor fit, not as an error.
@@ -12,17 +16,33 @@ NaN: the fit treats it as a very poor fit, not as an error.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from concurrent.futures import ProcessPoolExecutor
+from types import MappingProxyType
 from dataclasses import dataclass
 
 import numpy as np
 
 from replay.batch import default_jobs
-from replay.replaying import ReplayedSteering, read_recording, speed_plan
+from replay.replaying import RecordedBrakes, ReplayedSteering, read_recording, speed_plan
 from replay.simulate import DEFAULT_VEHICLE, SimulationSetup, simulate
+from trackreplay import catalog
 from trackreplay.errors import TrackreplayError
+from validation.diagnosis.dataset import SWITCHED_CHANNELS, ZEROED_CHANNELS, quiet_mean
+from validation.diagnosis.sensor import as_filtered, butterworth_delay_s, measurement_mechanisms, seen
 
-OUTPUT_RATE_HZ = 100.0
+# The simulation is logged at 200 Hz and read at the recording's own sample times, then onto the
+# base exactly as the recording was (a 100 Hz log moves a near-limit run's roll rate by noise
+# floors); a closed-loop ESC replay's pressures are logged at every 1 ms step: a coarser log
+# would move a pressure switch by milliseconds, which is megapascals.
+OUTPUT_RATE_HZ = 200.0
+SWITCHED_OUTPUT_RATE_HZ = 1000.0
+#: What the sensor model needs besides the compared channels (lever arm, gravity, sideslip).
+SENSOR_INPUTS = tuple(catalog.get(n).name for n in (
+    "roll_rate", "pitch_rate", "yaw_rate", "roll_acceleration", "pitch_acceleration", "yaw_acceleration",
+    "roll_angle", "pitch_angle", "heading", "speed", "lateral_velocity", "vertical_velocity",
+    "longitudinal_acceleration", "lateral_acceleration", "vertical_acceleration", "sideslip_angle"))
 
 
 @dataclass(frozen=True)
@@ -36,10 +56,21 @@ class ReplayJob:
     t0: float
     times: tuple
     channels: tuple
+    measurement: object = None
+    entry_speed_mps: float | None = None
+    quiet: tuple = ()
+    sample_times: dict | None = None     # channel -> the recording's own sample times (s) over the base
 
 
-def replay_frame(path: str, esc: str, vehicle, vehicle_file: str = DEFAULT_VEHICLE):
+def replay_frame(path: str, esc: str, vehicle, vehicle_file: str = DEFAULT_VEHICLE,
+                 entry_speed_mps: float | None = None, record: tuple[str, ...] | None = None,
+                 measurement=None, quiet: tuple = (), output_rate_hz: float = OUTPUT_RATE_HZ):
     """The simulated frame of the recording at ``path`` replayed through ``vehicle``.
+
+    ``entry_speed_mps`` replaces the replay's own entry-speed rule; ``record``
+    limits the logged channels. With ``esc='recorded'`` the recorded caliper
+    pressures drive the brakes (:func:`caliper_pressures`: zeroed over ``quiet``
+    and advanced by the stated filter's delay from ``measurement``).
 
     Returns
     -------
@@ -48,15 +79,35 @@ def replay_frame(path: str, esc: str, vehicle, vehicle_file: str = DEFAULT_VEHIC
     t0 : float
         Recording time of the simulation's ``t = 0``, s.
     """
-    rec = read_recording(path)
+    rec = read_recording(path, need_brakes=esc == "recorded")
     plan = speed_plan(rec)
-    setup = SimulationSetup(vehicle_file=vehicle_file, esc=esc, output_rate_hz=OUTPUT_RATE_HZ)
+    if entry_speed_mps is not None:
+        plan = dataclasses.replace(plan, entry_speed_mps=float(entry_speed_mps))
+    setup = SimulationSetup(vehicle_file=vehicle_file, esc=esc, output_rate_hz=output_rate_hz)
     maneuver = ReplayedSteering(
         time_s=tuple((rec.steering_ns / 1e9).tolist()), angle_rad=tuple(rec.steering.tolist()),
         entry_speed_kmh=plan.entry_speed_mps * 3.6, speed_hold_until_s=plan.hold_until_s,
         steer_start_s=plan.steer_start_s if plan.steer_start_s is not None else 0.0,
         lead_s=setup.communication_interval_s)
-    return simulate(maneuver, setup, vehicle=vehicle).frame, rec.t0
+    brakes = None
+    if esc == "recorded":
+        brakes = RecordedBrakes(caliper_pressures(rec, measurement, quiet), setup.communication_interval_s,
+                                {"recording": str(path)})
+    return simulate(maneuver, setup, vehicle=vehicle, record=record, brake_controller=brakes).frame, rec.t0
+
+
+def caliper_pressures(rec, measurement, quiet: tuple) -> dict:
+    """The recorded wheel brake pressures as the calipers had them: each zeroed over the straight
+    running before the steer (its transducer's offset is no brake torque) and advanced by its stated
+    anti-alias filter's delay (the low-frequency inverse of the filter), non-negative."""
+    out = {}
+    for name, (ns, x) in rec.brakes.items():
+        t = rec.t0 + ns / 1e9
+        x = x - quiet_mean(t, x, quiet) if quiet else x
+        spec = measurement.filter_of(name) if measurement is not None else None
+        shift = butterworth_delay_s(*spec) if spec else 0.0
+        out[name] = (ns - int(round(shift * 1e9)), np.maximum(x, 0.0))
+    return out
 
 
 def replay_on_base(job: ReplayJob) -> dict:
@@ -65,23 +116,70 @@ def replay_on_base(job: ReplayJob) -> dict:
 
     times = np.asarray(job.times, dtype=float)
     try:
-        vehicle = from_dict(job.vehicle, base_dir=job.base_dir)
-        frame, t0 = replay_frame(job.path, job.esc, vehicle)
+        vehicle, measured = measurement_mechanisms(from_dict(job.vehicle, base_dir=job.base_dir))
+        if job.esc == "off":
+            return _logged(_simulated(job, "off", vehicle, measured), job, job.channels)
+        # An ESC run: the motion from the recorded caliper pressures (open loop, so the
+        # comparison tests the vehicle and not where the model's ESC crosses its thresholds:
+        # a 1 ms earlier switch moves the whole run), the pressures from the model's ESC.
+        motion = [c for c in job.channels if c not in SWITCHED_CHANNELS]
+        pressures = [c for c in job.channels if c in SWITCHED_CHANNELS]
+        out = _logged(_simulated(job, "recorded", without_hydraulics(vehicle), measured), job, motion)
+        out.update(_logged(_simulated(job, job.esc, vehicle, measured, pressures), job, pressures))
+        return out
     except (TrackreplayError, RuntimeError, ValueError, FloatingPointError):
         return {c: np.full(times.size, np.nan) for c in job.channels}
+
+
+def without_hydraulics(vehicle):
+    """``vehicle`` without ``brake_hydraulics``: recorded caliper pressures have been through the real ones."""
+    if "brake_hydraulics" not in vehicle.mechanisms:
+        return vehicle
+    kept = {n: p for n, p in vehicle.mechanisms.items() if n != "brake_hydraulics"}
+    return dataclasses.replace(vehicle, mechanisms=MappingProxyType(kept))
+
+
+def _simulated(job: ReplayJob, esc: str, vehicle, measured, switched: list | None = None):
+    """The replay's frame as the hypothesised sensor reads it; ``switched``: log only these, every step."""
+    record = tuple(switched) if switched else tuple(dict.fromkeys(job.channels + SENSOR_INPUTS))
+    rate = SWITCHED_OUTPUT_RATE_HZ if switched else OUTPUT_RATE_HZ
+    frame, t0 = replay_frame(job.path, esc, vehicle, entry_speed_mps=job.entry_speed_mps, record=record,
+                             measurement=job.measurement, quiet=job.quiet, output_rate_hz=rate)
+    if job.measurement is not None:
+        frame = seen(frame, job.measurement, measured)
+    return frame, t0
+
+
+def _logged(simulated, job: ReplayJob, channels) -> dict:
+    """The simulated ``channels`` as logged on the base (NaN where the replay stopped early)."""
+    frame, t0 = simulated
+    times = np.asarray(job.times, dtype=float)
     t_sim = np.asarray(frame.index, dtype=float) + t0
     out = {}
-    for c in job.channels:
+    for c in channels:
         if c not in frame.columns:
             out[c] = np.full(times.size, np.nan)
             continue
         x = frame[c].to_numpy(dtype=float)
         ok = np.isfinite(x)
-        y = np.interp(times, t_sim[ok], x[ok]) if ok.sum() > 1 else np.full(times.size, np.nan)
+        y = _as_logged(times, t_sim[ok], x[ok], job, c) if ok.sum() > 1 else np.full(times.size, np.nan)
         if t_sim[ok].size and times[-1] > t_sim[ok][-1] + 0.05:
             y[times > t_sim[ok][-1] + 0.05] = np.nan  # stopped early (diverged): no extrapolation
+        if c in ZEROED_CHANNELS and job.quiet:
+            y = y - quiet_mean(times, y, job.quiet)
         out[c] = y
     return out
+
+
+def _as_logged(times: np.ndarray, t_sim: np.ndarray, x: np.ndarray, job: ReplayJob, channel: str) -> np.ndarray:
+    """The simulated channel read as the recording was: through its stated anti-alias filter, at its
+    sample times, then linearly onto the base ``times``."""
+    native = (job.sample_times or {}).get(channel)
+    if native is None or native.size < 2:
+        native = times
+    if job.measurement is not None:
+        t_sim, x = as_filtered(t_sim, x, job.measurement, channel)
+    return np.interp(times, native, np.interp(native, t_sim, x))
 
 
 class Evaluator:
@@ -121,7 +219,8 @@ class Evaluator:
             data = to_dict(v)
             for ob in observations:
                 jobs.append(ReplayJob(ob.info.path, ob.info.esc, data, v.base_dir, ob.t0,
-                                      tuple(ob.t.tolist()), tuple(ob.values)))
+                                      tuple(ob.t.tolist()), tuple(ob.values), ob.measurement,
+                                      ob.entry_speed_mps, tuple(ob.quiet), ob.sample_times()))
         self.count += len(jobs)
         if self._pool is None:
             flat = [replay_on_base(j) for j in jobs]

@@ -1,15 +1,22 @@
 """Nonlinear least squares of candidate mechanisms together with the misfit parameters.
 
-``scipy.optimize.least_squares`` (trust-region reflective, bounds = the plausible ranges)
-searches the mechanisms' own parameters (log-scaled); at every evaluation the
-recalibration factors are profiled out linearly (:meth:`Problem.profile`), so the fit is
-over the mechanism *and* the misfits. Evaluations are cached, and the search stops after a
-budget of replays (each one is a replay of every training run).
+A hypothesis is fitted over its mechanisms' own parameters (log-scaled when positive,
+bounded by their plausible ranges) *and* the recalibration log factors together, by a
+Levenberg-Marquardt search whose Jacobian is a forward finite difference. The
+recalibrations carry their prior (:data:`~validation.diagnosis.problem.RECAL_PRIOR`) as
+extra residual rows. Fitting them jointly and nonlinearly is what keeps a misfit from
+being mistaken for a mechanism: a recalibration linearised at the nominal vehicle
+mispredicts a near-limit run by many noise floors, and the mechanism then soaks it up.
 
-Confidence intervals: the Gauss-Newton (linearised profile-likelihood) interval of each
-parameter, from the Jacobian with the recalibration directions projected out and the
-residual variance scaled to the fit's reduced chi-square (so correlated or structured
-residual widens the interval instead of being taken as noise).
+Every evaluation replays every training run; the Jacobian's columns and the trial
+steps of one iteration each go to the evaluator in one batch, so they run in parallel.
+The search stops after :data:`MAX_ITERATIONS` iterations or when the
+chi-square falls by less than :data:`RTOL` (or :data:`ATOL_CHI2`) in one.
+
+Confidence intervals here are the Gauss-Newton (linearised) ones from the final
+Jacobian, with the recalibrations' directions projected out and the residual variance
+scaled to the fit's reduced chi-square; :mod:`.profile` replaces them with profile-
+likelihood intervals for the hypotheses the verdict names.
 """
 
 from __future__ import annotations
@@ -18,17 +25,20 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from validation.diagnosis.candidates import Candidate
-from validation.diagnosis.problem import Problem
+from validation.diagnosis.problem import RECAL_PRIOR, Problem
 
-EVAL_BUDGET = 7          # replays of the training set per fitted hypothesis
+MAX_ITERATIONS = 6
+RTOL = 2e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
+ATOL_CHI2 = 2.0
 CI_Z = 1.96              # 95 %
-
-
-class _Budget(Exception):
-    pass
+TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
+TRIAL_SCALES = (0.5, 1.0, 2.0)   # multiples of the step tried per iteration, in one batch (a large residual
+                                 # makes Gauss-Newton steps short: the curvature it leaves out is big)
+MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
+RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
+RECAL_LIMIT = 4.0        # recalibration log factors are bounded at this many prior sigmas
 
 
 @dataclass
@@ -37,12 +47,14 @@ class Fit:
 
     candidates: list[Candidate]
     values: list[float]                    # SI, the variables of all candidates in order
-    chi2: float
-    n: int
+    chi2: float                            # including the recalibration prior rows
+    n: int                                 # residual samples (without the prior rows)
     delta: np.ndarray                      # recalibration log factors
     ci: list[tuple[float, float]] = field(default_factory=list)
     residual: np.ndarray | None = None
     evaluations: int = 0
+    jacobian: np.ndarray | None = None     # d(residual)/d(z, delta) at the optimum (prior rows included)
+    sims: list | None = None               # the training replays at the optimum
 
     @property
     def name(self) -> str:
@@ -64,62 +76,111 @@ class Fit:
             i += n
         return problem.recalibrated(v, self.delta) if recalibrated else v
 
+    def reduced_chi2(self, n_recal: int) -> float:
+        return self.chi2 / max(self.n - self.k - n_recal, 1)
+
 
 def baseline(problem: Problem) -> Fit:
-    """The recalibration-only hypothesis."""
-    r = problem.vector(problem.train, problem.sims_nominal_train)
-    rr, delta = problem.profile(r)
-    return Fit([], [], float(rr @ rr), r.size, delta, [], rr, 0)
+    """The recalibration-only hypothesis (fitted nonlinearly like any other)."""
+    return fit(problem, [], [])
 
 
-def fit(problem: Problem, candidates: list[Candidate], start: list[float], budget: int = EVAL_BUDGET) -> Fit:
-    """Fit ``candidates`` jointly from ``start`` (SI values of all their variables)."""
+def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
+        delta0: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS) -> Fit:
+    """Fit ``candidates`` jointly with the recalibrations from ``start`` (SI values of all their variables).
+
+    Parameters
+    ----------
+    delta0 : ndarray, optional
+        Starting recalibration log factors (default: the problem's reference, the
+        recalibration-only fit when there is one).
+    """
     candidates, start = _library_order(candidates, start)
     variables = [v for c in candidates for v in c.variables]
-    lo = np.array([v.z_bounds[0] for v in variables])
-    hi = np.array([v.z_bounds[1] for v in variables])
-    z0 = np.clip(np.array([v.to_z(x) for v, x in zip(variables, start)]), lo + 1e-9, hi - 1e-9)
-    cache: dict = {}
-    best = {"cost": math.inf, "z": z0}
-
-    def values_of(z):
-        return [v.from_z(float(x)) for v, x in zip(variables, z)]
-
-    def vehicle_of(z):
-        vals, v, i = values_of(z), problem.nominal, 0
-        for c in candidates:
-            n = len(c.variables)
-            v = c.vehicle(v, vals[i:i + n])
-            i += n
-        return v
-
-    def residual(z):
-        key = tuple(np.round(z, 10))
-        if key in cache:
-            return cache[key][0]
-        if len(cache) >= budget:
-            raise _Budget
-        sims = problem.evaluator.run([vehicle_of(z)], problem.train)[0]
-        r = problem.vector(problem.train, sims)
-        rr, delta = problem.profile(r)
-        cache[key] = (rr, delta, r)
-        cost = float(rr @ rr)
-        if cost < best["cost"]:
-            best.update(cost=cost, z=np.array(z))
-        return rr
-
-    steps = np.array([0.05 if v.log else 0.05 * max(abs(v.typical), 0.01) for v in variables])
-    try:
-        least_squares(residual, z0, bounds=(lo, hi), method="trf", diff_step=None, jac=_jac(residual, steps, hi),
-                      x_scale=np.where([v.log for v in variables], 0.3, steps * 4), xtol=2e-3, ftol=1e-4,
-                      max_nfev=budget)
-    except _Budget:
-        pass
-    z = best["z"]
-    rr, delta, _ = cache[tuple(np.round(z, 10))]
-    result = Fit(list(candidates), values_of(z), float(rr @ rr), problem.J_R.shape[0], delta, [], rr, len(cache))
-    result.ci = intervals(problem, variables, z, cache, steps)
+    k, nR = len(variables), len(problem.recals)
+    lo = np.array([v.z_bounds[0] for v in variables] + [-RECAL_LIMIT * RECAL_PRIOR] * nR)
+    hi = np.array([v.z_bounds[1] for v in variables] + [RECAL_LIMIT * RECAL_PRIOR] * nR)
+    d0 = problem.delta_ref if delta0 is None else np.asarray(delta0, dtype=float)
+    z = np.clip(np.concatenate([[v.to_z(x) for v, x in zip(variables, start)], d0[:nR]]), lo + 1e-9, hi - 1e-9)
+    steps = np.array([MECH_FD_STEP if v.log else MECH_FD_STEP * max(abs(v.typical), 0.01) for v in variables]
+                     + [math.log1p(RECAL_FD_STEP)] * nR)
+    model = _Model(problem, candidates, variables)
+    r, sims = model.evaluate([z])[0]
+    cost = float(r @ r)
+    J = None
+    for _ in range(max_iterations):
+        J = model.jacobian(z, r, steps, hi)
+        gn = _step(J, r, TRIAL_DAMPING)
+        trials = [np.clip(z + f * gn, lo, hi) for f in TRIAL_SCALES]
+        results = model.evaluate(trials)
+        costs = [float(rt @ rt) for rt, _ in results]
+        best = int(np.argmin(costs))
+        if costs[best] >= cost:
+            break
+        drop = cost - costs[best]
+        z, (r, sims), cost = trials[best], results[best], costs[best]
+        if drop < RTOL * cost or drop < ATOL_CHI2:
+            break
+    n = r.size - nR
+    result = Fit(list(candidates), [v.from_z(float(x)) for v, x in zip(variables, z[:k])], cost, n,
+                 np.array(z[k:]), [], r, model.count, J, sims)
+    result.ci = intervals(result, variables, z, nR)
     return result
+
+
+class _Model:
+    """The residual of a hypothesis at ``z`` = (mechanism variables, recalibration log factors)."""
+
+    def __init__(self, problem: Problem, candidates, variables):
+        self.problem, self.candidates, self.variables = problem, candidates, variables
+        self.k = len(variables)
+        self.count = 0
+        self._cache: dict = {}
+
+    def vehicle(self, z):
+        p, v, i = self.problem, self.problem.nominal, 0
+        for c in self.candidates:
+            n = len(c.variables)
+            v = c.vehicle(v, [var.from_z(float(x)) for var, x in zip(c.variables, z[i:i + n])])
+            i += n
+        return p.recalibrated(v, np.asarray(z[self.k:]))
+
+    def evaluate(self, zs) -> list[tuple[np.ndarray, list]]:
+        """Residuals (with the prior rows) and training sims at each ``z``, new ones in one batch."""
+        keys = [tuple(np.round(z, 12)) for z in zs]
+        new = [i for i, key in enumerate(keys) if key not in self._cache]
+        new = list(dict.fromkeys(keys[i] for i in new))
+        if new:
+            p = self.problem
+            out = p.evaluator.run([self.vehicle(np.array(key)) for key in new], p.train)
+            self.count += len(new)
+            for key, sims in zip(new, out):
+                r = p.vector(p.train, sims)
+                prior = np.asarray(key[self.k:]) / RECAL_PRIOR
+                self._cache[key] = (np.concatenate([r, prior]), sims)
+        return [self._cache[key] for key in keys]
+
+    def jacobian(self, z, r, steps, upper) -> np.ndarray:
+        points, hs = [], []
+        for i, h in enumerate(steps):
+            zi = np.array(z, dtype=float)
+            h = h if zi[i] + h <= upper[i] else -h   # stay inside the plausible range
+            zi[i] += h
+            points.append(zi)
+            hs.append(h)
+        results = self.evaluate(points)
+        return np.column_stack([(ri - r) / h for (ri, _), h in zip(results, hs)])
+
+
+def _step(J: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:
+    """Marquardt step minimising ``|r + J dz|`` with damping ``damping * diag(J'J)``."""
+    A = J.T @ J
+    d = np.diag(A).copy()
+    d[d <= 0] = 1.0
+    try:
+        return np.linalg.solve(A + damping * np.diag(d), -J.T @ r)
+    except np.linalg.LinAlgError:
+        return np.zeros(J.shape[1])
 
 
 def _library_order(candidates, start):
@@ -136,47 +197,26 @@ def _library_order(candidates, start):
     return [p[1] for p in pieces], [x for p in pieces for x in p[2]]
 
 
-def _jac(residual, steps, upper):
-    def jac(z):
-        r0 = residual(z)
-        cols = []
-        for i, h in enumerate(steps):
-            zi = np.array(z, dtype=float)
-            h = h if zi[i] + h <= upper[i] else -h   # stay inside the plausible range
-            zi[i] += h
-            cols.append((residual(zi) - r0) / h)
-        return np.column_stack(cols)
-    return jac
+def intervals(result: Fit, variables, z, n_recal: int) -> list[tuple[float, float]]:
+    """Gauss-Newton 95 % intervals (SI) of the mechanism variables from the final Jacobian.
 
-
-def intervals(problem: Problem, variables, z, cache, steps) -> list[tuple[float, float]]:
-    """Gauss-Newton 95 % intervals (SI) from cached evaluations near ``z`` (NaN when unavailable)."""
-    key0 = tuple(np.round(z, 10))
-    rr0, _, r0 = cache[key0]
-    cols = []
-    for i, h in enumerate(steps):
-        found = None
-        for key, (_, _, r) in cache.items():
-            dz = np.asarray(key) - z
-            others = np.delete(dz, i)
-            if abs(dz[i]) > 1e-12 and (others.size == 0 or np.allclose(others, 0.0)) and abs(dz[i]) <= 4 * h:
-                found = (dz[i], r)
-                break
-        if found is None:
-            return [(math.nan, math.nan)] * len(variables)
-        cols.append((found[1] - r0) / found[0])
-    J = np.column_stack(cols)
-    # project the recalibration directions out (they are profiled in the fit)
-    JR = problem.J_R
+    The recalibrations are free in the fit, so their columns are projected out
+    (the interval of a mechanism parameter is the one left once the misfits have
+    taken what they can).
+    """
+    k = len(variables)
+    J, rr = result.jacobian, result.residual
+    if J is None or k == 0:
+        return [(math.nan, math.nan)] * k
+    Jm, JR = J[:, :k], J[:, k:]
     if JR.shape[1]:
-        coef, *_ = np.linalg.lstsq(JR, J, rcond=None)
-        J = J - JR @ coef
-    n, k = J.shape[0], J.shape[1] + JR.shape[1]
-    s2 = max(1.0, float(rr0 @ rr0) / max(n - k, 1))
+        coef, *_ = np.linalg.lstsq(JR, Jm, rcond=None)
+        Jm = Jm - JR @ coef
+    s2 = max(1.0, result.reduced_chi2(n_recal))
     try:
-        cov = s2 * np.linalg.inv(J.T @ J)
+        cov = s2 * np.linalg.inv(Jm.T @ Jm)
     except np.linalg.LinAlgError:
-        return [(math.nan, math.nan)] * len(variables)
+        return [(math.nan, math.nan)] * k
     out = []
     for i, v in enumerate(variables):
         sd = math.sqrt(max(cov[i, i], 0.0))

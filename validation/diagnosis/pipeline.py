@@ -71,8 +71,10 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
         problem.prepare()
         findings = locate(observations, problem.sims_nominal_train + problem.sims_nominal_holdout, floors)
         timings["locate_s"] = time.perf_counter() - t_start
-        r0 = problem.vector(train, problem.sims_nominal_train)
+        say("diagnose: fitting the recalibrations alone")
         base = baseline(problem)
+        problem.set_reference(base)
+        r0 = base.residual[:base.n]
         cands = mechanism_candidates(nominal)
         say(f"diagnose: screening {len(cands)} mechanisms")
         chi2_recal, screens = screen(problem, cands, r0)
@@ -81,15 +83,14 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
         chosen = [s for s in screens[:TOP_FITS]
                   if s.gain > MIN_SCREEN_SHARE * chi2_recal and s.gain >= CLOSE_SHARE * top]
         say(f"diagnose: fitting {', '.join(s.candidate.name for s in chosen) or 'nothing'}")
-        fits = [fit(problem, [s.candidate], list(s.start)) for s in chosen]
+        fits = [fit(problem, [s.candidate], list(s.start), delta0=s.delta) for s in chosen]
         timings["fit_s"] = time.perf_counter() - t_start
         # forward step: a second mechanism on top of the best one
         pair = None
         if fits:
             best = min(fits, key=lambda f: f.chi2)
-            left = best.chi2 / max(best.n - best.k - problem.J_R.shape[1], 1)
             # A second mechanism is sought only while the residual is still above the floor.
-            pair = _second(problem, best, screens) if left > V.EXPLAINED_S2 else None
+            pair = _second(problem, best, screens) if best.reduced_chi2(len(problem.recals)) > V.EXPLAINED_S2 else None
             if pair is not None:
                 say(f"diagnose: fitting {pair.name}")
         all_fits = fits + ([pair] if pair is not None else [])
@@ -113,24 +114,22 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
 
 def _second(problem: Problem, best: Fit, screens) -> Fit | None:
     """The best second mechanism on top of ``best`` by linear projection, fitted jointly when it helps."""
-    sims = problem.evaluator.run([best.vehicle(problem, recalibrated=False)], problem.train)[0]
-    r = problem.vector(problem.train, sims)
-    rr, _ = problem.profile(r)
+    r = best.residual[:best.n]
+    rr, _ = problem.profile(r, at=best.delta)
     chi2_a = float(rr @ rr)
     s2 = max(1.0, chi2_a / max(r.size - best.k - problem.J_R.shape[1], 1))
     names = {c.name for c in best.candidates}
-    options = [project(problem, s.candidate, s.direction, r, chi2_a) for s in screens
+    options = [project(problem, s.candidate, s.direction, r, chi2_a, at=best.delta) for s in screens
                if s.candidate.name not in names]
     options = [o for o in options if o.gain / s2 - math.log(r.size) > V.SIGNIFICANT_DIC]
     if not options:
         return None
     b = max(options, key=lambda o: o.gain)
-    return fit(problem, best.candidates + [b.candidate], list(best.values) + list(b.start))
+    return fit(problem, best.candidates + [b.candidate], list(best.values) + list(b.start), delta0=b.delta)
 
 
 def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> Diagnosis:
-    n = base.fit.n
-    s2_base = base.fit.chi2 / max(n - base.fit.k, 1)
+    s2_base = base.fit.reduced_chi2(len(problem.recals))
     reasons = [f"recalibration only: reduced chi-square {s2_base:.2f} (noise floor = 1)"]
     singles = sorted([s for s in scored if len(s.fit.candidates) == 1], key=lambda s: -s.delta_ic)
     for s in singles:
@@ -150,7 +149,7 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
                 p.significant = True
                 winners.append(p)
     final = winners[-1].fit if winners else base.fit
-    s2_final = final.chi2 / max(final.n - final.k - problem.J_R.shape[1], 1)
+    s2_final = final.reduced_chi2(len(problem.recals))
     reasons.append(f"final model {final.name}: reduced chi-square {s2_final:.2f}")
     suggested = []
     if not winners:

@@ -1,13 +1,15 @@
 """The least-squares problem shared by screening, fitting and ranking.
 
-The residual of a run set is ``(recording - simulation) / noise floor`` on every
+The residual of a run set is ``(recording - simulation) / sigma`` (the noise floor,
+widened where an ESC pressure switches: :meth:`Observation.sigma`) on every
 comparison-base sample of every compared channel, concatenated in a fixed order (run,
-then channel). Recalibrations enter linearly: their output sensitivities (finite
-differences at the nominal vehicle, per unit log factor) form ``J_R``, and every
-hypothesis is scored with the recalibration factors profiled out by a ridge least
-squares (prior: a few percent, :data:`RECAL_PRIOR`). This variable projection keeps a
-misfit from being mistaken for a mechanism while the expensive nonlinear search runs
-only over the mechanisms' own parameters.
+then channel). Recalibrations (plain misfits: mass, CG height, yaw inertia, friction,
+cornering stiffness) are log factors with a prior of a few percent
+(:data:`RECAL_PRIOR`). Every hypothesis is fitted with them, nonlinearly
+(:mod:`.fit`); the recalibration-only fit is the reference. Its Jacobian ``J_R`` (the
+output sensitivities per unit log factor at the reference) lets the cheap steps
+(screening, the choice of a second mechanism) profile the recalibrations out
+linearly around it (:meth:`Problem.profile`).
 """
 
 from __future__ import annotations
@@ -36,8 +38,9 @@ class Problem:
     channels: list[str] = field(default_factory=list)
     sims_nominal_train: list = field(default_factory=list)
     sims_nominal_holdout: list = field(default_factory=list)
-    J_R: np.ndarray | None = None
-    J_R_holdout: np.ndarray | None = None
+    J_R: np.ndarray | None = None          # -d(residual)/d(delta) at delta_ref, train vector
+    delta_ref: np.ndarray | None = None    # recalibration log factors of the reference (recalibration-only) fit
+    sims_reference_train: list = field(default_factory=list)
 
     def __post_init__(self):
         present = set().union(*(set(ob.values) for ob in self.train + self.holdout))
@@ -52,7 +55,7 @@ class Problem:
             for c in self.channels:
                 if c not in ob.values:
                     continue
-                r = (ob.values[c] - sim[c]) / self.floors[c]
+                r = (ob.values[c] - sim[c]) / ob.sigma(c, self.floors[c])
                 parts.append(np.where(np.isfinite(r), r, DIVERGED_SIGMAS))
         return np.concatenate(parts)
 
@@ -62,7 +65,7 @@ class Problem:
         for ob, sim in zip(observations, sims):
             for c in self.channels:
                 if c in ob.values:
-                    parts.append(np.nan_to_num(sim[c] / self.floors[c], nan=0.0))
+                    parts.append(np.nan_to_num(sim[c] / ob.sigma(c, self.floors[c]), nan=0.0))
         return np.concatenate(parts)
 
     def channel_slices(self, observations: list[Observation]) -> dict[str, np.ndarray]:
@@ -83,26 +86,29 @@ class Problem:
     # ------------------------------------------------------------------ nominal and recalibrations
 
     def prepare(self) -> None:
-        """Replay the nominal vehicle (train and holdout) and the recalibration steps (train)."""
-        vehicles = [self.nominal] + [r.vehicle(self.nominal, 1.0 + FD_STEP) for r in self.recals]
+        """Replay the nominal vehicle on every run (train and holdout)."""
         obs = self.train + self.holdout
-        out = self.evaluator.run(vehicles, obs)
+        out = self.evaluator.run([self.nominal], obs)[0]
         nt = len(self.train)
-        self.sims_nominal_train = out[0][:nt]
-        self.sims_nominal_holdout = out[0][nt:]
-        base_t = self.sim_vector(self.train, self.sims_nominal_train)
-        base_h = self.sim_vector(self.holdout, self.sims_nominal_holdout) if self.holdout else np.zeros(0)
-        cols_t, cols_h = [], []
-        step = np.log1p(FD_STEP)
-        for sims in out[1:]:
-            cols_t.append((self.sim_vector(self.train, sims[:nt]) - base_t) / step)
-            if self.holdout:
-                cols_h.append((self.sim_vector(self.holdout, sims[nt:]) - base_h) / step)
-        self.J_R = np.column_stack(cols_t) if cols_t else np.zeros((base_t.size, 0))
-        self.J_R_holdout = np.column_stack(cols_h) if cols_h else np.zeros((base_h.size, 0))
+        self.sims_nominal_train, self.sims_nominal_holdout = out[:nt], out[nt:]
+        self.delta_ref = np.zeros(len(self.recals))
+        self.sims_reference_train = self.sims_nominal_train
 
-    def profile(self, r: np.ndarray, extra: np.ndarray | None = None):
-        """Profile the recalibrations (and linear ``extra`` columns) out of ``r``.
+    def set_reference(self, fit) -> None:
+        """Make the recalibration-only ``fit`` the reference: its factors, sims and sensitivities."""
+        n = fit.n
+        self.delta_ref = np.array(fit.delta, dtype=float)
+        self.sims_reference_train = fit.sims
+        self.J_R = -fit.jacobian[:n, fit.k:] if fit.jacobian is not None else np.zeros((n, len(self.recals)))
+
+    def reference_vehicle(self):
+        return self.recalibrated(self.nominal, self.delta_ref)
+
+    def profile(self, r: np.ndarray, extra: np.ndarray | None = None, at: np.ndarray | None = None):
+        """Profile the recalibrations (and linear ``extra`` columns) out of ``r``, linearly.
+
+        ``r`` (no prior rows) was evaluated with the recalibration log factors ``at``
+        (default the reference's); the sensitivities are the reference's ``J_R``.
 
         Returns
         -------
@@ -111,14 +117,17 @@ class Problem:
         delta : ndarray
             Recalibration log factors (then the ``extra`` coefficients).
         """
+        at = self.delta_ref if at is None else np.asarray(at, dtype=float)
         J = self.J_R if extra is None else np.column_stack([self.J_R, extra])
         nR = self.J_R.shape[1]
         w = np.zeros(J.shape[1])
         w[:nR] = 1.0 / RECAL_PRIOR
         A = np.vstack([J, np.diag(w)])
-        b = np.concatenate([r, np.zeros(J.shape[1])])
-        delta, *_ = np.linalg.lstsq(A, b, rcond=None)
-        return b - A @ delta, delta
+        b = np.concatenate([r, -w[:nR] * at[:nR], np.zeros(J.shape[1] - nR)])
+        step, *_ = np.linalg.lstsq(A, b, rcond=None)
+        delta = step.copy()
+        delta[:nR] += at[:nR]
+        return b - A @ step, delta
 
     def recal_factors(self, delta: np.ndarray) -> dict[str, float]:
         return {rc.name: float(np.exp(d)) for rc, d in zip(self.recals, delta[:len(self.recals)])}

@@ -1,11 +1,12 @@
 """Cheap screening: output sensitivities and a linearised least-squares projection.
 
-Each mechanism is switched on once at its typical value (the *probe*) and replayed on the
-training runs; its output change ``d`` (in noise floors) is the mechanism's direction in
-residual space. The residual ``r`` (nominal) is projected on ``[J_R, d]`` together with
-the recalibration sensitivities ``J_R``: the coefficient ``alpha`` is how much of the probe
-the data ask for, and the drop in chi-square against the recalibration-only projection is
-the candidate's score. ``alpha`` gives the first estimate of the main parameter
+Each mechanism is switched on once at its typical value (the *probe*) on the reference
+vehicle (the nominal with the recalibration-only fit's factors) and replayed on the
+training runs; its output change ``d`` (in noise floors) is the mechanism's direction
+in residual space. The reference residual ``r`` is projected on ``[J_R, d]`` together
+with the recalibration sensitivities ``J_R``: the coefficient ``alpha`` is how much of
+the probe the data ask for, and the drop in chi-square against the recalibration-only
+fit is the candidate's score. ``alpha`` gives the first estimate of the main parameter
 (``alpha * typical``, or ``typical / alpha`` for a stiffness).
 """
 
@@ -32,6 +33,7 @@ class Screen:
     chi2: float                 # projected chi-square with the candidate
     gain: float                 # chi-square drop against recalibration only
     start: tuple                # first parameter estimate (SI)
+    delta: np.ndarray | None = None   # recalibration log factors the projection asks for with it
 
     def to_json(self) -> dict:
         return {"name": self.candidate.name, "alpha": self.alpha, "projected_chi2_drop": self.gain,
@@ -58,9 +60,10 @@ def screen(problem: Problem, candidates: list[Candidate], residual: np.ndarray) 
     """
     r0, _ = problem.profile(residual)
     chi2_recal = float(r0 @ r0)
-    vehicles = [c.vehicle(problem.nominal, c.probe()) for c in candidates]
+    reference = problem.reference_vehicle()
+    vehicles = [c.vehicle(reference, c.probe()) for c in candidates]
     out = problem.evaluator.run(vehicles, problem.train)
-    base = problem.sim_vector(problem.train, problem.sims_nominal_train)
+    base = problem.sim_vector(problem.train, problem.sims_reference_train)
     screens = []
     for c, sims in zip(candidates, out):
         d = problem.sim_vector(problem.train, sims) - base
@@ -69,15 +72,17 @@ def screen(problem: Problem, candidates: list[Candidate], residual: np.ndarray) 
     return chi2_recal, screens
 
 
-def project(problem: Problem, c: Candidate, d: np.ndarray, residual: np.ndarray, chi2_ref: float) -> Screen:
-    """Linearised projection of ``residual`` on ``d`` (with the recalibrations)."""
+def project(problem: Problem, c: Candidate, d: np.ndarray, residual: np.ndarray, chi2_ref: float,
+            at: np.ndarray | None = None) -> Screen:
+    """Linearised projection of ``residual`` (evaluated at recalibration ``at``) on ``d``."""
     if not np.any(d) or not np.all(np.isfinite(d)):
         return Screen(c, d, 0.0, chi2_ref, 0.0, c.probe())
-    rr, delta = problem.profile(residual, d[:, None])
+    rr, delta = problem.profile(residual, d[:, None], at=at)
     alpha = float(delta[-1])
     if c.main.log and alpha <= MIN_ALPHA:
         # A positive-only mechanism asked for "less than none": it explains nothing.
         return Screen(c, d, alpha, chi2_ref, 0.0, c.probe())
     chi2 = float(rr @ rr)
     gain = chi2_ref - chi2
-    return Screen(c, d, alpha, chi2, gain if math.isfinite(gain) else 0.0, first_estimate(c, alpha))
+    return Screen(c, d, alpha, chi2, gain if math.isfinite(gain) else 0.0, first_estimate(c, alpha),
+                  delta[:-1])
