@@ -29,12 +29,13 @@ import numpy as np
 from validation.diagnosis.candidates import Candidate
 from validation.diagnosis.problem import RECAL_PRIOR, Problem
 
-MAX_ITERATIONS = 6
+MAX_ITERATIONS = 8
+BASELINE_ITERATIONS = 4   # a misfit-only fit far above the floor is only the reference; near it, it converges fast
 RTOL = 2e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
 ATOL_CHI2 = 2.0
 CI_Z = 1.96              # 95 %
 TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
-TRIAL_SCALES = (0.5, 1.0, 2.0)   # multiples of the step tried per iteration, in one batch (a large residual
+TRIAL_SCALES = (1.0, 2.0)        # multiples of the step tried per iteration, in one batch (a large residual
                                  # makes Gauss-Newton steps short: the curvature it leaves out is big)
 MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
 RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
@@ -82,7 +83,7 @@ class Fit:
 
 def baseline(problem: Problem) -> Fit:
     """The recalibration-only hypothesis (fitted nonlinearly like any other)."""
-    return fit(problem, [], [])
+    return fit(problem, [], [], max_iterations=BASELINE_ITERATIONS)
 
 
 def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
@@ -108,14 +109,20 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     r, sims = model.evaluate([z])[0]
     cost = float(r @ r)
     J = None
+    reference = _reference_columns(problem, k) if k else None
     for _ in range(max_iterations):
-        J = model.jacobian(z, r, steps, hi)
+        # The recalibrations' columns are the reference fit's while they serve (they hardly depend
+        # on the mechanism): an iteration then costs a replay per mechanism variable, not per variable.
+        J = model.jacobian(z, r, steps, hi, only=k if reference is not None else None, rest=reference)
         gn = _step(J, r, TRIAL_DAMPING)
         trials = [np.clip(z + f * gn, lo, hi) for f in TRIAL_SCALES]
         results = model.evaluate(trials)
         costs = [float(rt @ rt) for rt, _ in results]
         best = int(np.argmin(costs))
         if costs[best] >= cost:
+            if reference is not None:
+                reference = None        # they no longer serve: take the whole Jacobian from here on
+                continue
             break
         drop = cost - costs[best]
         z, (r, sims), cost = trials[best], results[best], costs[best]
@@ -160,7 +167,11 @@ class _Model:
                 self._cache[key] = (np.concatenate([r, prior]), sims)
         return [self._cache[key] for key in keys]
 
-    def jacobian(self, z, r, steps, upper) -> np.ndarray:
+    def jacobian(self, z, r, steps, upper, only: int | None = None, rest: np.ndarray | None = None) -> np.ndarray:
+        """Forward-difference Jacobian at ``z``; with ``only``, just the first ``only`` columns, the
+        others taken from ``rest``."""
+        if only is not None:
+            return np.column_stack([self.jacobian(z, r, steps[:only], upper, None, None)[:, :only], rest])
         points, hs = [], []
         for i, h in enumerate(steps):
             zi = np.array(z, dtype=float)
@@ -170,6 +181,14 @@ class _Model:
             hs.append(h)
         results = self.evaluate(points)
         return np.column_stack([(ri - r) / h for (ri, _), h in zip(results, hs)])
+
+
+def _reference_columns(problem: Problem, k: int) -> np.ndarray | None:
+    """d(residual)/d(recalibration) of the reference fit, prior rows included (None without one)."""
+    if problem.J_R is None or not problem.J_R.size:
+        return None
+    nR = problem.J_R.shape[1]
+    return np.vstack([-problem.J_R, np.eye(nR) / RECAL_PRIOR])
 
 
 def _step(J: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:
