@@ -22,12 +22,14 @@ from validation.diagnosis.evaluate import Evaluator
 from validation.diagnosis.fit import Fit, baseline, fit
 from validation.diagnosis.locate import Finding, locate, noise_floors
 from validation.diagnosis.problem import Problem
+from validation.diagnosis.profile import profile_fit
 from validation.diagnosis.rank import Scored, channel_nrmse, delta_ic, heldout, overdispersion
 from validation.diagnosis.screen import project, screen
 
 TOP_FITS = 3              # candidates refitted fully after screening
 MIN_SCREEN_SHARE = 0.02   # ... when they project at least this share of the recalibrated chi-square away
 CLOSE_SHARE = 0.5         # ... and at least this share of the best candidate's projected drop (rivals only)
+PROFILE_EVALS = 10        # replays of the training set for a named hypothesis's profile-likelihood intervals
 
 
 @dataclass
@@ -97,19 +99,29 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
         s2 = overdispersion([base] + all_fits)
         ho = heldout(problem, [base] + all_fits)
         timings["heldout_s"] = time.perf_counter() - t_start
-    nominal_nrmse = channel_nrmse(problem, hold, problem.sims_nominal_holdout) if hold else {}
-    scored_base = Scored(base, 0.0, ho[0][0], 0.0, ho[0][1], ho[0][2])
-    scored = []
-    for f, (chi2_h, nr, sims) in zip(all_fits, ho[1:]):
-        gain = 1.0 - chi2_h / scored_base.heldout_chi2 if scored_base.heldout_chi2 > 0 else math.nan
-        scored.append(Scored(f, delta_ic(f, base, s2), chi2_h, gain, nr, sims))
-    dx = _decide(problem, scored_base, scored, s2)
-    dx.findings, dx.screens, dx.nominal_heldout_nrmse = findings, screens, nominal_nrmse
-    dx.vehicle_file = vehicle_file
+        nominal_nrmse = channel_nrmse(problem, hold, problem.sims_nominal_holdout) if hold else {}
+        scored_base = Scored(base, 0.0, ho[0][0], 0.0, ho[0][1], ho[0][2])
+        scored = []
+        for f, (chi2_h, nr, sims) in zip(all_fits, ho[1:]):
+            gain = 1.0 - chi2_h / scored_base.heldout_chi2 if scored_base.heldout_chi2 > 0 else math.nan
+            scored.append(Scored(f, delta_ic(f, base, s2), chi2_h, gain, nr, sims))
+        dx = _decide(problem, scored_base, scored, s2)
+        dx.findings, dx.screens, dx.nominal_heldout_nrmse = findings, screens, nominal_nrmse
+        dx.vehicle_file = vehicle_file
+        say(f"diagnose: profile-likelihood intervals of {', '.join(h.fit.name for h in named(dx)) or 'nothing'}")
+        for h in named(dx):
+            h.profile = profile_fit(problem, h.fit, dx.s2, max_evals=PROFILE_EVALS)
+            h.fit.ci = [(v.low, v.high) for v in h.profile.variables]
+        timings["profile_s"] = time.perf_counter() - t_start
     timings["total_s"] = time.perf_counter() - t_start
     timings["replays"] = ev.count
     dx.timings = timings
     return dx
+
+
+def named(dx: Diagnosis) -> list[Scored]:
+    """The hypotheses the verdict names (the model's members, or the ambiguous pair)."""
+    return [h for h in dx.hypotheses if h.significant]
 
 
 def _second(problem: Problem, best: Fit, screens) -> Fit | None:

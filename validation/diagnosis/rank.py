@@ -32,6 +32,7 @@ class Scored:
     heldout_nrmse: dict = field(default_factory=dict)
     heldout_sims: list = field(default_factory=list)
     significant: bool = False
+    profile: object = None                  # profile.ProfileResult of a named hypothesis (its intervals)
 
 
 def overdispersion(fits: list[Fit]) -> float:

@@ -37,7 +37,10 @@ def hypothesis_json(dx, s) -> dict:
             "params": params, "ci": ci, "significant": bool(s.significant), "delta_ic": s.delta_ic,
             "heldout_chi2_reduction": s.heldout_gain,
             "heldout_nrmse_before": dx.nominal_heldout_nrmse, "heldout_nrmse_after": s.heldout_nrmse,
-            "recalibration_factors": dx.problem.recal_factors(f.delta)}
+            "recalibration_factors": dx.problem.recal_factors(f.delta),
+            "ci_method": "profile likelihood" if s.profile is not None else "linearised (Gauss-Newton)",
+            "ci_at_range_limit": ({v.key: [v.low_at_limit, v.high_at_limit] for v in s.profile.variables}
+                                  if s.profile is not None else {})}
 
 
 def recalibration_json(dx) -> dict:
