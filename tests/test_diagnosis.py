@@ -1,7 +1,8 @@
 """The CI part of the diagnosis proof (issue 9) on concealed effects.
 
-Each dataset is generated here (tests/diagnosis_campaign.py: six short runs, default
-perturbations of mass, CG height, yaw inertia and friction, default sensor noise), into a
+Each dataset is a proving-ground ``diagnosis`` campaign generated here
+(:func:`replay.proving_ground.generate_campaign`: the test vehicle with only the given
+effect on, ``--perturb default --noise default``, the full data-acquisition chain), into a
 module-scoped tmp dir, and diagnosed through the real plant. The diagnosis never reads
 ``truth.toml``; the assertions compare against the magnitudes set in this file.
 """
@@ -9,30 +10,49 @@ module-scoped tmp dir, and diagnosed through the real plant. The diagnosis never
 from __future__ import annotations
 
 import json
-import sys
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from diagnosis_campaign import make_campaign  # noqa: E402
+from plant.vehicle import DEFAULT_VEHICLE, load_vehicle
+from replay.proving_ground import generate_campaign
+from replay.proving_ground.campaigns import diagnosis_runs
+from trackreplay import catalog
+from validation.diagnosis import augment, report
+from validation.diagnosis.pipeline import diagnose
 
-from plant.vehicle import load_vehicle, override  # noqa: E402
-from validation.diagnosis import augment, report  # noqa: E402
-from validation.diagnosis.pipeline import diagnose  # noqa: E402
+SEED = 11
+CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
+# The diagnosis campaign without its three ESC runs (9 runs: 6 train, 3 holdout). The ESC runs
+# are there for brake_hydraulics, which only the proof (tests/test_diagnosis_proof.py) covers;
+# without them every replay of the data costs a quarter less, which keeps this file in budget.
+CI_RUNS = [r for r in diagnosis_runs() if r.esc == "off"]
 
-# (effects, main key, true value, tolerance, affected channels, seed)
+ROLL, ROLL_RATE, YAW_RATE, AY = (catalog.get(n).name for n in
+                                 ("roll_angle", "roll_rate", "yaw_rate", "lateral_acceleration"))
+BAR = "front.anti_roll_bar.torsional_rate_n_m_rad"
+
+# mechanism -> (effect NAME.PARAM=VALUE, tolerance on the main parameter, affected channels)
 SINGLE = {
-    "body_mount_compliance": ({"body_mount_compliance.roll_stiffness": 2.5e5},
-                              "body_mount_compliance.roll_stiffness", 2.5e5, 0.25, ("roll_angle", "roll_rate"), 3),
-    "steering_compliance": ({"steering_compliance.compliance": 3.0e-5},
-                            "steering_compliance.compliance", 3.0e-5, 0.25, ("yaw_rate", "lateral_acceleration"), 5),
-    "accelerometer_gravity": ({"accelerometer_gravity.gravity_scale": 1.0},
-                              "accelerometer_gravity.gravity_scale", 1.0, 0.25, ("lateral_acceleration",), 5),
-    "sensor_offset": ({"sensor_offset.offset_x": -0.8}, "sensor_offset.offset_x", -0.8, 0.25,
-                      ("lateral_acceleration",), 7),
+    "body_mount_compliance": ("body_mount_compliance.roll_stiffness=2.5e5", 0.25, (ROLL, ROLL_RATE)),
+    "steering_compliance": ("steering_compliance.compliance=3e-5", 0.25, (YAW_RATE, AY)),
+    # The recording states accel_frame='corrected' while the sensor is body-fixed: the unstated
+    # share of gravity in the readings is 1.
+    "accelerometer_gravity": ("accelerometer_gravity.gravity_scale=1.0", 0.25, (AY,)),
+    "sensor_offset": ("sensor_offset.offset_x=-0.8", 0.25, (AY,)),
 }
+PAIR = ("body_mount_compliance.roll_stiffness=3e5", "accelerometer_gravity.gravity_scale=1.0")
+
+
+def _split(effect: str) -> tuple[str, float]:
+    key, _, value = effect.partition("=")
+    return key, float(value)
+
+
+def _stiffer_front_bar() -> str:
+    """A front anti-roll bar 1.8x the nominal: neither a library mechanism nor a recalibration."""
+    rate = load_vehicle(DEFAULT_VEHICLE).front.anti_roll_bar.torsional_rate_n_m_rad
+    return f"{BAR}={1.8 * rate!r}"
 
 
 @pytest.fixture(scope="module")
@@ -46,72 +66,69 @@ def root(tmp_path_factory):
     return tmp_path_factory.mktemp("diagnosis")
 
 
-def _run(root, pool, name, effects, seed, modify=None):
-    folder = make_campaign(root / name, effects, seed=seed, pool=pool, modify=modify)
-    return diagnose([str(folder)], pool=pool, workers=2)
-
-
 @pytest.fixture(scope="module")
-def results(root, pool):
+def results():
     return {}
 
 
-def _get(results, root, pool, name, effects, seed, modify=None):
+def _get(results, root, pool, name, effects):
+    """The diagnosis of a CI campaign with ``effects`` (generated and diagnosed once per module)."""
     if name not in results:
-        results[name] = _run(root, pool, name, effects, seed, modify)
+        folder = root / name
+        generate_campaign("diagnosis", folder, runs=CI_RUNS, effects=list(effects), perturb="default",
+                          noise="default", seed=SEED, workers=2, progress=None, created_at=CREATED_AT)
+        results[name] = diagnose([str(folder)], pool=pool, workers=2)
     return results[name]
 
 
 def _params(dx):
-    return {k: v for h in dx.winners for k, v in zip([var.key for var in h.fit.variables()], h.fit.values)}
+    return {var.key: x for h in dx.winners for var, x in zip(h.fit.variables(), h.fit.values)}
 
 
 @pytest.mark.parametrize("mechanism", sorted(SINGLE))
 def test_single_mechanism_is_named_and_fitted(mechanism, results, root, pool):
-    effects, key, truth, tol, channels, seed = SINGLE[mechanism]
-    dx = _get(results, root, pool, mechanism, effects, seed)
+    effect, tol, channels = SINGLE[mechanism]
+    key, truth = _split(effect)
+    dx = _get(results, root, pool, mechanism, [effect])
     assert dx.verdict == "identified", dx.reasons
     top = dx.winners[0]
     assert [c.name for c in top.fit.candidates] == [mechanism]
     value = _params(dx)[key]
     assert abs(value - truth) <= tol * abs(truth), (value, truth)
     for c in channels:  # held-out NRMSE of the affected channels at least halved
-        assert dx.model.heldout_nrmse[c] <= 0.5 * dx.nominal_heldout_nrmse[c], c
+        assert dx.model.heldout_nrmse[c] <= 0.5 * dx.nominal_heldout_nrmse[c], (c, dx.model.heldout_nrmse[c],
+                                                                               dx.nominal_heldout_nrmse[c])
     others = [h for h in dx.hypotheses if h.significant and h is not top]
     assert not others, [h.fit.name for h in others]
 
 
 def test_null_case_is_none(results, root, pool):
-    dx = _get(results, root, pool, "null", {}, 4)
+    dx = _get(results, root, pool, "null", [])
     assert dx.verdict == "none", dx.reasons
     assert not any(h.significant for h in dx.hypotheses)
 
 
 def test_overlapping_pair_names_both(results, root, pool):
-    effects = {"body_mount_compliance.roll_stiffness": 3.0e5, "accelerometer_gravity.gravity_scale": 1.0}
-    dx = _get(results, root, pool, "pair", effects, 5)
+    dx = _get(results, root, pool, "pair", PAIR)
     named = {c.name for w in dx.winners for c in w.fit.candidates}
     assert named == {"body_mount_compliance", "accelerometer_gravity"}, dx.reasons
     assert dx.verdict == "identified"
-    p = _params(dx)
-    assert abs(p["body_mount_compliance.roll_stiffness"] - 3.0e5) <= 0.25 * 3.0e5
+    key, truth = _split(PAIR[0])
+    assert abs(_params(dx)[key] - truth) <= 0.25 * truth
 
 
 def test_out_of_library_effect_is_not_confidently_misnamed(results, root, pool):
-    # A stiffer front anti-roll bar (x1.8): not a library mechanism nor a recalibration variable.
-    bar = "front.anti_roll_bar.torsional_rate_n_m_rad"
-    dx = _get(results, root, pool, "ool", {}, 7,
-              modify=lambda v: override(v, bar, load_vehicle("datasets/vehicles/expedition-2003.toml")
-                                        .front.anti_roll_bar.torsional_rate_n_m_rad * 1.8))
+    dx = _get(results, root, pool, "out_of_library", [_stiffer_front_bar()])
     assert dx.verdict in ("unexplained", "ambiguous"), (dx.verdict, dx.reasons)
 
 
 def test_outputs_json_html_rrd_and_augmented_vehicle(results, root, pool, tmp_path):
-    effects, key, truth, *_ = SINGLE["body_mount_compliance"]
-    dx = _get(results, root, pool, "body_mount_compliance", effects, 3)
+    effect, tol, _ = SINGLE["body_mount_compliance"]
+    _, truth = _split(effect)
+    dx = _get(results, root, pool, "body_mount_compliance", [effect])
     aug = augment.write_augmented(dx, tmp_path / "aug.toml", "test")
     v = load_vehicle(aug)
-    assert abs(v.mechanisms["body_mount_compliance"].roll_stiffness - truth) <= 0.25 * truth
+    assert abs(v.mechanisms["body_mount_compliance"].roll_stiffness - truth) <= tol * truth
     assert "identified by `trackreplay diagnose`" in aug.read_text()
     report.write_json(dx, tmp_path / "d.json", str(aug))
     doc = json.loads((tmp_path / "d.json").read_text())
@@ -122,7 +139,7 @@ def test_outputs_json_html_rrd_and_augmented_vehicle(results, root, pool, tmp_pa
     assert set(h) >= {"params", "ci", "delta_ic", "heldout_nrmse_before", "heldout_nrmse_after"}
     assert doc["hypotheses"][-1]["kind"] == "recalibration"
     # the roll finding says the recordings roll more than the model, in phase
-    roll = next(f for f in doc["findings"] if f["channel"] == "roll_angle")
+    roll = next(f for f in doc["findings"] if f["channel"] == ROLL)
     assert roll["numbers"]["gain"] > 1.05 and abs(roll["numbers"]["phase_deg"]) < 10
     report.write_html(dx, tmp_path / "d.html", "test")
     assert (tmp_path / "d.html").stat().st_size > 10_000

@@ -1,9 +1,9 @@
 """Profile-likelihood intervals of fitted mechanisms (issue 9, "Rank them"), on real replays.
 
-Each dataset is three short Sine with Dwell runs written here as MCAP files
-(tests/diagnosis_campaign.py: the plant with the effects on, white sensor noise at the
-default level, no parameter perturbation, so the replay model is right and the interval's
-coverage claim is testable). The problem is built as the pipeline builds it, with two
+Each dataset is three short Sine with Dwell runs generated here by the proving ground
+(:func:`replay.proving_ground.generate_campaign` with a custom run list: the test vehicle
+with the effects on, the data-acquisition chain at its default noise, ``perturb='none'``, so
+the replay model is right and the interval's coverage claim is testable). The problem is built as the pipeline builds it, with two
 recalibrations (mass and CG height: the misfits that trade with a roll stiffness) that the
 profile re-optimises at every probe. Everything replays through the real plant.
 """
@@ -11,26 +11,21 @@ profile re-optimises at every probe. Everything replays through the real plant.
 from __future__ import annotations
 
 import math
-import sys
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from diagnosis_campaign import RunPlan, make_campaign  # noqa: E402
-
-from plant.vehicle import load_vehicle  # noqa: E402
-from replay.maneuvers import SineWithDwell  # noqa: E402
-from replay.simulate import DEFAULT_VEHICLE  # noqa: E402
-from validation.diagnosis import profile as P  # noqa: E402
-from validation.diagnosis.candidates import mechanism_candidates, recalibrations  # noqa: E402
-from validation.diagnosis.dataset import load_runs, observe  # noqa: E402
-from validation.diagnosis.evaluate import Evaluator  # noqa: E402
-from validation.diagnosis.fit import Fit, fit  # noqa: E402
-from validation.diagnosis.locate import noise_floors  # noqa: E402
-from validation.diagnosis.problem import Problem  # noqa: E402
+from plant.vehicle import load_vehicle
+from replay.proving_ground import RunPlan, generate_campaign
+from replay.simulate import DEFAULT_VEHICLE
+from validation.diagnosis import profile as P
+from validation.diagnosis.candidates import mechanism_candidates, recalibrations
+from validation.diagnosis.dataset import load_runs, observe
+from validation.diagnosis.evaluate import Evaluator
+from validation.diagnosis.fit import Fit, fit
+from validation.diagnosis.locate import noise_floors
+from validation.diagnosis.problem import Problem
 
 ROLL = "body_mount_compliance.roll_stiffness"
 STEER = "steering_compliance.compliance"
@@ -39,11 +34,21 @@ C_STEER = 3.0e-5    # rad/(N*m)
 MAX_EVALS = 12
 
 
+CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
+
+
 def _plan():
     swd = dict(pre_steer_s=1.25, post_steer_s=1.0)
-    return [RunPlan(SineWithDwell(120.0, "ccw", 80.0, **swd), "train"),
-            RunPlan(SineWithDwell(90.0, "cw", 80.0, **swd), "train"),
-            RunPlan(SineWithDwell(140.0, "ccw", 60.0, **swd), "train")]
+    return [RunPlan("swd", "ccw", 80.0, amplitude_deg=120.0, **swd),
+            RunPlan("swd", "cw", 80.0, amplitude_deg=90.0, **swd),
+            RunPlan("swd", "ccw", 60.0, amplitude_deg=140.0, **swd)]
+
+
+def _campaign(folder, effects: dict, seed: int):
+    """Three training runs with ``effects`` on ({key: value}), no perturbation, default noise."""
+    generate_campaign("profile", folder, runs=_plan(), effects=effects, perturb="none", noise="default", seed=seed,
+                      workers=2, progress=None, created_at=CREATED_AT)
+    return folder
 
 
 @pytest.fixture(scope="module")
@@ -81,8 +86,7 @@ def _profiled(problem, f):
 @pytest.fixture(scope="module")
 def roll_only(tmp_path_factory, pool, candidates):
     """Body-mount compliance alone: the single fit and its profile."""
-    folder = make_campaign(tmp_path_factory.mktemp("profile") / "roll", {ROLL: K_ROLL}, perturb=0.0, seed=3,
-                           plan=_plan(), pool=pool)
+    folder = _campaign(tmp_path_factory.mktemp("profile") / "roll", {ROLL: K_ROLL}, seed=3)
     problem = _problem(folder, pool)
     f = fit(problem, [candidates["body_mount_compliance"]], [2.0e5], delta0=np.zeros(len(problem.recals)))
     result, jobs = _profiled(problem, f)
@@ -92,8 +96,7 @@ def roll_only(tmp_path_factory, pool, candidates):
 @pytest.fixture(scope="module")
 def roll_and_steer(tmp_path_factory, pool, candidates):
     """Body-mount and steering compliance together: the pair fit and its profiles."""
-    folder = make_campaign(tmp_path_factory.mktemp("profile") / "pair", {ROLL: K_ROLL, STEER: C_STEER},
-                           perturb=0.0, seed=5, plan=_plan(), pool=pool)
+    folder = _campaign(tmp_path_factory.mktemp("profile") / "pair", {ROLL: K_ROLL, STEER: C_STEER}, seed=5)
     problem = _problem(folder, pool)
     f = fit(problem, [candidates["body_mount_compliance"], candidates["steering_compliance"]], [2.0e5, 1.75e-5],
             delta0=np.zeros(len(problem.recals)))

@@ -1,42 +1,80 @@
-"""The full diagnosis proof (issue 9): every library mechanism and three pairs. ``make proof`` only.
+"""The full diagnosis proof (issue 9): every library mechanism, the null case, an
+out-of-library effect and three pairs. ``make proof`` only.
 
-Same rules as tests/test_diagnosis.py: datasets generated here, seeds and magnitudes from
-this file, the diagnosis never reads truth.toml. Tolerance on the main parameter: 25 %,
-35 % for tire_relaxation and sensor_lag (weakly identifiable at 0.7 Hz).
+Same rules as tests/test_diagnosis.py, on the full 12-run proving-ground ``diagnosis``
+campaign (8 train, 4 holdout, ESC runs included: brake_hydraulics needs braking),
+``--perturb default --noise default``; seeds and magnitudes from this file, the diagnosis
+never reads truth.toml. Tolerance on the main parameter: 25 %, 35 % for tire_relaxation
+and sensor_lag (weakly identifiable at the Sine with Dwell's 0.7 Hz: a lag of a few
+hundredths of a second is a few degrees of phase). The held-out NRMSE check (affected
+channels at least halved) is made for the mechanisms with an obvious affected channel
+(:data:`AFFECTED`); the others move many channels a little, none of which need halve.
+
+At the end of the module the pass/fail table per case goes to ``out/proof-diagnosis.md``
+(for the README).
 """
 
 from __future__ import annotations
 
-import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
+from datetime import datetime, timezone
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from diagnosis_campaign import esc_plan, make_campaign  # noqa: E402
-
-from validation.diagnosis.pipeline import diagnose  # noqa: E402
+from plant.vehicle import DEFAULT_VEHICLE, load_vehicle
+from replay.proving_ground import generate_campaign
+from trackreplay import catalog
+from trackreplay.errors import atomic_output
+from validation.diagnosis.pipeline import diagnose
 
 pytestmark = pytest.mark.proof
 
-# mechanism -> (main key, true value, tolerance, uses ESC runs)
+SEED = 11
+CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
+REPORT = Path(__file__).resolve().parents[1] / "out" / "proof-diagnosis.md"
+
+ROLL, ROLL_RATE, YAW_RATE, AY = (catalog.get(n).name for n in
+                                 ("roll_angle", "roll_rate", "yaw_rate", "lateral_acceleration"))
+BAR = "front.anti_roll_bar.torsional_rate_n_m_rad"
+
+# mechanism -> (effect NAME.PARAM=VALUE at a realistic magnitude, tolerance on the main parameter)
 CASES = {
-    "body_mount_compliance": ("body_mount_compliance.roll_stiffness", 2.5e5, 0.25, False),
-    "steering_compliance": ("steering_compliance.compliance", 3.0e-5, 0.25, False),
-    "tire_relaxation": ("tire_relaxation.lateral_length", 1.3, 0.35, False),
-    "brake_hydraulics": ("brake_hydraulics.dead_time", 0.1, 0.25, True),
-    "damper_friction": ("damper_friction.friction_force", 150.0, 0.25, False),
-    "damper_frequency_dependence": ("damper_frequency_dependence.series_stiffness", 3.0e5, 0.25, False),
-    "aero_drag": ("aero_drag.drag_area", 1.35, 0.25, False),
-    "rolling_resistance": ("rolling_resistance.coefficient", 0.012, 0.25, False),
-    "road": ("road.crossfall_angle", 0.02, 0.25, False),
-    "accelerometer_gravity": ("accelerometer_gravity.gravity_scale", 1.0, 0.25, False),
-    "sensor_offset": ("sensor_offset.offset_x", -0.8, 0.25, False),
-    "sensor_lag": ("sensor_lag.time_constant", 0.03, 0.35, False),
+    "body_mount_compliance": ("body_mount_compliance.roll_stiffness=2.5e5", 0.25),
+    "steering_compliance": ("steering_compliance.compliance=3e-5", 0.25),
+    "tire_relaxation": ("tire_relaxation.lateral_length=1.3", 0.35),
+    "brake_hydraulics": ("brake_hydraulics.dead_time=0.1", 0.25),
+    "damper_friction": ("damper_friction.friction_force=150.0", 0.25),
+    "damper_frequency_dependence": ("damper_frequency_dependence.series_stiffness=3e5", 0.25),
+    "aero_drag": ("aero_drag.drag_area=1.35", 0.25),
+    "rolling_resistance": ("rolling_resistance.coefficient=0.012", 0.25),
+    "road": ("road.crossfall_angle=0.02", 0.25),
+    # stated accel_frame='corrected', sensor body-fixed: the unstated share of gravity is 1
+    "accelerometer_gravity": ("accelerometer_gravity.gravity_scale=1.0", 0.25),
+    "sensor_offset": ("sensor_offset.offset_x=-0.8", 0.25),
+    "sensor_lag": ("sensor_lag.time_constant=0.03", 0.35),
+}
+# mechanism -> channels whose held-out NRMSE must at least halve
+AFFECTED = {
+    "body_mount_compliance": (ROLL, ROLL_RATE),
+    "steering_compliance": (YAW_RATE, AY),
+    "accelerometer_gravity": (AY,),
+    "sensor_offset": (AY,),
 }
 PAIRS = (("body_mount_compliance", "accelerometer_gravity"), ("steering_compliance", "sensor_offset"),
          ("tire_relaxation", "aero_drag"))
+
+
+def _split(effect: str) -> tuple[str, float]:
+    key, _, value = effect.partition("=")
+    return key, float(value)
+
+
+def _stiffer_front_bar() -> str:
+    """A front anti-roll bar 1.8x the nominal: neither a library mechanism nor a recalibration."""
+    rate = load_vehicle(DEFAULT_VEHICLE).front.anti_roll_bar.torsional_rate_n_m_rad
+    return f"{BAR}={1.8 * rate!r}"
 
 
 @pytest.fixture(scope="module")
@@ -45,26 +83,138 @@ def pool():
         yield p
 
 
-def _values(dx):
+@pytest.fixture(scope="module")
+def table():
+    """Rows of the pass/fail table, written to :data:`REPORT` when the module is done."""
+    rows: list[dict] = []
+    yield rows
+    if rows:
+        _write_table(rows)
+
+
+def _diagnosed(pool, folder, effects):
+    """Generate the full diagnosis campaign with ``effects`` and diagnose it; also the two times, s."""
+    t0 = time.perf_counter()
+    generate_campaign("diagnosis", folder, effects=list(effects), perturb="default", noise="default", seed=SEED,
+                      workers=2, progress=None, created_at=CREATED_AT)
+    t1 = time.perf_counter()
+    dx = diagnose([str(folder)], pool=pool, workers=2)
+    return dx, t1 - t0, time.perf_counter() - t1
+
+
+def _params(dx):
     return {var.key: x for w in dx.winners for var, x in zip(w.fit.variables(), w.fit.values)}
 
 
+def _named(dx) -> set[str]:
+    return {c.name for w in dx.winners for c in w.fit.candidates}
+
+
+def _fitted_vs_true(dx, effects) -> str:
+    p = _params(dx)
+    out = []
+    for effect in effects:
+        key, truth = _split(effect)
+        param = key.rpartition(".")[2]
+        if key in p:
+            out.append(f"{param} {p[key]:.3g} / {truth:.3g} ({100 * (p[key] / truth - 1):+.0f} %)")
+        else:
+            out.append(f"{param} not fitted / {truth:.3g}")
+    return "; ".join(out) or "-"
+
+
+def _single_failures(dx, mechanism: str) -> list[str]:
+    effect, tol = CASES[mechanism]
+    key, truth = _split(effect)
+    failures = []
+    if dx.verdict != "identified":
+        failures.append(f"verdict {dx.verdict}")
+    top = dx.winners[0] if dx.winners else None
+    names = [c.name for c in top.fit.candidates] if top else []
+    if names != [mechanism]:
+        failures.append(f"top {' + '.join(names) or 'nothing'}")
+    value = _params(dx).get(key)
+    if value is None or abs(value - truth) > tol * abs(truth):
+        failures.append(f"{key} {value} vs {truth} (tolerance {100 * tol:.0f} %)")
+    for c in AFFECTED.get(mechanism, ()):
+        before, after = dx.nominal_heldout_nrmse.get(c), dx.model.heldout_nrmse.get(c)
+        if before is None or after is None or after > 0.5 * before:
+            failures.append(f"held-out NRMSE {c} {after} vs nominal {before} (not halved)")
+    others = [h.fit.name for h in dx.hypotheses if h.significant and h is not top]
+    if others:
+        failures.append(f"also significant: {', '.join(others)}")
+    return failures
+
+
+def _record(table, case, effects, run, check):
+    """Run the case, append its row, fail with the reasons (a crash is recorded too)."""
+    try:
+        dx, t_gen, t_dx = run()
+    except Exception as exc:
+        table.append({"case": case, "effects": effects, "verdict": "error", "named": "-", "fitted": "-",
+                      "failures": [f"{type(exc).__name__}: {exc}"], "time": "-"})
+        raise
+    failures = check(dx)
+    table.append({"case": case, "effects": effects, "verdict": dx.verdict,
+                  "named": " + ".join(sorted(_named(dx))) or "-", "fitted": _fitted_vs_true(dx, effects),
+                  "failures": failures, "time": f"{t_gen:.0f} s + {t_dx:.0f} s"})
+    assert not failures, (failures, dx.reasons)
+
+
 @pytest.mark.parametrize("mechanism", sorted(CASES))
-def test_every_mechanism(mechanism, pool, tmp_path):
-    key, truth, tol, esc = CASES[mechanism]
-    folder = make_campaign(tmp_path / mechanism, {key: truth}, seed=11, pool=pool,
-                           plan=esc_plan() if esc else None)
-    dx = diagnose([str(folder)], pool=pool, workers=2)
-    assert dx.verdict == "identified", dx.reasons
-    assert [c.name for c in dx.winners[0].fit.candidates] == [mechanism]
-    assert abs(_values(dx)[key] - truth) <= tol * abs(truth)
-    assert not [h for h in dx.hypotheses if h.significant and h is not dx.winners[0]]
+def test_every_mechanism(mechanism, pool, tmp_path, table):
+    effects = [CASES[mechanism][0]]
+    _record(table, mechanism, effects, lambda: _diagnosed(pool, tmp_path / mechanism, effects),
+            lambda dx: _single_failures(dx, mechanism))
+
+
+def test_null_case(pool, tmp_path, table):
+    def check(dx):
+        failures = [] if dx.verdict == "none" else [f"verdict {dx.verdict}"]
+        significant = [h.fit.name for h in dx.hypotheses if h.significant]
+        return failures + ([f"significant: {', '.join(significant)}"] if significant else [])
+
+    _record(table, "null (perturbations and noise only)", [], lambda: _diagnosed(pool, tmp_path / "null", []),
+            check)
+
+
+def test_out_of_library_effect(pool, tmp_path, table):
+    effects = [_stiffer_front_bar()]
+
+    def check(dx):
+        return [] if dx.verdict in ("unexplained", "ambiguous") else [f"verdict {dx.verdict}"]
+
+    _record(table, "out of library (front anti-roll bar x1.8)", effects,
+            lambda: _diagnosed(pool, tmp_path / "ool", effects), check)
 
 
 @pytest.mark.parametrize("pair", PAIRS, ids=["+".join(p) for p in PAIRS])
-def test_pairs(pair, pool, tmp_path):
-    effects = {CASES[m][0]: CASES[m][1] for m in pair}
-    folder = make_campaign(tmp_path / "pair", effects, seed=13, pool=pool)
-    dx = diagnose([str(folder)], pool=pool, workers=2)
-    named = {c.name for w in dx.winners for c in w.fit.candidates}
-    assert named == set(pair), dx.reasons
+def test_pairs(pair, pool, tmp_path, table):
+    effects = [CASES[m][0] for m in pair]
+
+    def check(dx):
+        failures = [] if dx.verdict == "identified" else [f"verdict {dx.verdict}"]
+        named = _named(dx)
+        return failures + ([] if named == set(pair) else [f"named {' + '.join(sorted(named)) or 'nothing'}"])
+
+    _record(table, " + ".join(pair), effects, lambda: _diagnosed(pool, tmp_path / "pair", effects), check)
+
+
+def _write_table(rows: list[dict]) -> None:
+    passed = sum(1 for r in rows if not r["failures"])
+    lines = [
+        "# Diagnosis proof on concealed effects (`make proof`)",
+        "",
+        f"{datetime.now(timezone.utc):%Y-%m-%d}, tests/test_diagnosis_proof.py: each case is a proving-ground "
+        f"`diagnosis` campaign (12 runs: 8 train, 4 holdout) with only its effects on, `--perturb default "
+        f"--noise default`, seed {SEED}. Main parameter within 25 % (35 % for tire_relaxation and sensor_lag); "
+        f"time = generation + diagnosis on 2 cores. {passed} of {len(rows)} cases pass.",
+        "",
+        "| case | verdict | named | main parameter: fitted / true | result | time |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        result = "pass" if not r["failures"] else "FAIL: " + "; ".join(r["failures"]).replace("|", "/")
+        lines.append(f"| {r['case']} | {r['verdict']} | {r['named']} | {r['fitted']} | {result} | {r['time']} |")
+    with atomic_output(REPORT) as tmp:
+        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")

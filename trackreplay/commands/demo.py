@@ -80,21 +80,34 @@ def run(args) -> int:
 
 
 def found_versus_truth(diagnosis_json: Path, truth_toml: Path) -> str:
-    """A table of the diagnosis's hypotheses beside the concealed effects of the dataset."""
+    """A table of the diagnosis's named mechanisms and recalibrations beside the dataset's concealed truth."""
     found = json.loads(diagnosis_json.read_text())
     truth = tomllib.loads(truth_toml.read_text())
     effects = truth.get("effects", {})
+    named: dict[str, dict] = {}
+    for h in found.get("hypotheses", []):
+        if h.get("significant") and h.get("kind") == "mechanism":
+            for key, value in h.get("params", {}).items():
+                named.setdefault(key.split(".")[0], {})[key] = value
     lines = [f"verdict: {found.get('verdict')}", "", f"{'mechanism':28s} {'in truth':>9s} {'found':>6s}  parameters"]
-    hypotheses = {h["name"]: h for h in found.get("hypotheses", []) if h.get("significant")}
-    for name in sorted(set(effects) | set(hypotheses)):
+    for name in sorted(set(effects) | set(named)):
         true_params = effects.get(name, {}).get("given", {})
-        h = hypotheses.get(name)
         detail = []
-        for key, value in (h or {}).get("params", {}).items():
+        for key, value in named.get(name, {}).items():
             ref = true_params.get(key.split(".")[-1])
-            detail.append(f"{key} {value:.3g}" + (f" (true {ref:.3g})" if ref is not None else ""))
-        if not h and true_params:
+            detail.append(f"{key} {value:.3g}" + (f" (true {ref:.3g}, {100 * (value / ref - 1):+.1f} %)"
+                                                    if ref else ""))
+        if name not in named and true_params:
             detail = [f"{k} {v:.3g} (true, not found)" for k, v in true_params.items()]
-        lines.append(f"{name:28s} {'yes' if name in effects else 'no':>9s} {'yes' if h else 'no':>6s}  "
+        lines.append(f"{name:28s} {'yes' if name in effects else 'no':>9s} {'yes' if name in named else 'no':>6s}  "
                      + "; ".join(detail))
+    recal = next((h for h in found.get("hypotheses", []) if h.get("kind") == "recalibration"), None)
+    if recal:
+        lines += ["", f"{'recalibration':28s} {'found':>10s} {'true':>10s}"]
+        # the proving ground scales the tire file's LKY for cornering stiffness: the vehicle's scale is 1 + that
+        true_by_key = {("tire.cornering_stiffness_scale" if str(e.get("key", "")).startswith("tire:") else e.get("key")):
+                       e.get("value", 1.0 + e.get("relative", 0.0)) for e in truth.get("perturbations", {}).values()}
+        for key, value in recal.get("params", {}).items():
+            ref = true_by_key.get(key)
+            lines.append(f"{key:28s} {value:10.4g} {ref if ref is None else f'{ref:10.4g}'}")
     return "\n".join(lines)

@@ -37,6 +37,7 @@ CI_Z = 1.96              # 95 %
 TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
 TRIAL_SCALES = (1.0, 2.0)        # multiples of the step tried per iteration, in one batch (a large residual
                                  # makes Gauss-Newton steps short: the curvature it leaves out is big)
+SHORT_SCALES = (0.25, 0.5)       # ... and, when both overshoot, these
 MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
 RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
 RECAL_LIMIT = 4.0        # recalibration log factors are bounded at this many prior sigmas
@@ -118,6 +119,10 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
         trials = [np.clip(z + f * gn, lo, hi) for f in TRIAL_SCALES]
         results = model.evaluate(trials)
         costs = [float(rt @ rt) for rt, _ in results]
+        if min(costs) >= cost:   # overshot: shorter and more damped steps before giving up
+            trials += [np.clip(z + f * gn, lo, hi) for f in SHORT_SCALES] + [np.clip(z + _step(J, r, 1.0), lo, hi)]
+            results = model.evaluate(trials)
+            costs = [float(rt @ rt) for rt, _ in results]
         best = int(np.argmin(costs))
         if costs[best] >= cost:
             if reference is not None:

@@ -112,6 +112,11 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
         for h in named(dx):
             h.profile = profile_fit(problem, h.fit, dx.s2, max_evals=PROFILE_EVALS)
             h.fit.ci = [(v.low, v.high) for v in h.profile.variables]
+            if h.profile.recentred:
+                dx.reasons.append(f"{h.fit.name}: the profile found a lower chi-square "
+                                  f"({h.profile.chi2_centre:.1f} against {h.profile.chi2_fit:.1f}) at "
+                                  + ", ".join(f"{v.key} {v.centre:.4g}" for v in h.profile.variables)
+                                  + ": the fit stopped short; the intervals are around that point")
         timings["profile_s"] = time.perf_counter() - t_start
     timings["total_s"] = time.perf_counter() - t_start
     timings["replays"] = ev.count
@@ -147,9 +152,9 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
     for s in singles:
         s.significant = s.delta_ic > V.SIGNIFICANT_DIC and s.heldout_gain >= V.HELDOUT_MIN_GAIN
     winners: list[Scored] = []
+    pairs = [s for s in scored if len(s.fit.candidates) == 2]
     if singles and singles[0].significant:
         winners.append(singles[0])
-        pairs = [s for s in scored if len(s.fit.candidates) == 2]
         if pairs:
             p = pairs[0]
             a = singles[0]
@@ -160,6 +165,15 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
             if dic > V.SIGNIFICANT_DIC and gain_over_a >= V.PAIR_HELDOUT_MIN_GAIN:
                 p.significant = True
                 winners.append(p)
+    elif pairs:
+        # Neither mechanism alone holds up on the held-out runs, the two together may: two effects
+        # that each distort the other's fit (a single fit pushes the misfits far to mimic the other).
+        p = pairs[0]
+        reasons.append(f"{p.fit.name}: BIC drop {p.delta_ic:.1f} over recalibration only, held-out chi-square "
+                       f"{100 * p.heldout_gain:+.1f} %, where no single mechanism is significant")
+        if p.delta_ic > V.SIGNIFICANT_DIC and p.heldout_gain >= V.HELDOUT_MIN_GAIN:
+            p.significant = True
+            winners.append(p)
     final = winners[-1].fit if winners else base.fit
     s2_final = final.reduced_chi2(len(problem.recals))
     reasons.append(f"final model {final.name}: reduced chi-square {s2_final:.2f}")
@@ -177,7 +191,7 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
         a = winners[0]
         for other in singles[1:]:
             close = a.delta_ic - other.delta_ic < max(V.AMBIGUOUS_DIC, V.AMBIGUOUS_FRACTION * a.delta_ic)
-            if close and other.significant and len(winners) == 1:
+            if close and other.significant and len(winners) == 1 and len(a.fit.candidates) == 1:
                 verdict = "ambiguous"
                 suggested += V.separating_runs(a.fit.candidates[0].signature, other.fit.candidates[0].signature)
                 reasons.append(f"{a.fit.name} and {other.fit.name} explain the data equally well "
