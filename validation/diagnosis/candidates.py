@@ -26,13 +26,18 @@ from plant.vehicle import override
 
 # Parameters whose effect grows as they fall (stiffnesses: the compliance is the effect).
 INVERSE_EFFECT = ("roll_stiffness", "pitch_stiffness", "series_stiffness", "stiffness")
-# Recalibrations: (name, vehicle key, plausible relative range). Cornering stiffness is
-# included only when the vehicle has a key for it (see recalibrations()).
+# Recalibrations: (name, vehicle key, prior: 1-sigma relative uncertainty of the analyst's value).
+# What is known of a test vehicle before it is driven [assumed, the figures the proving ground's
+# perturbations are built from]: a test mass weighed to 1-2 % (instrumentation, fuel, driver), a CG
+# height to about 3 % (NCAP-type measurement repeatability), a yaw inertia to about 5 %, a tire's
+# cornering stiffness to about 5 % (tire-to-tire spread and wear), a dry surface's friction to
+# about 4 % from day to day. Without such priors a CG height 15 % too high mimics a roll compliance.
+# Cornering stiffness is included only when the vehicle has a key for it (see recalibrations()).
 RECALIBRATIONS = (
-    ("mass", "bodies.chassis.mass_kg", 0.15),
-    ("cg_height", "geometry.cg_height_m", 0.15),
-    ("yaw_inertia", "bodies.chassis.izz_kg_m2", 0.2),
-    ("road_friction", "surface.friction_coefficient", 0.2),
+    ("mass", "bodies.chassis.mass_kg", 0.02),
+    ("cg_height", "geometry.cg_height_m", 0.03),
+    ("yaw_inertia", "bodies.chassis.izz_kg_m2", 0.05),
+    ("road_friction", "surface.friction_coefficient", 0.04),
 )
 CORNERING_STIFFNESS_KEYS = ("tire.cornering_stiffness_scale", "tire.lateral_stiffness_scale", "tire.cy_scale")
 FD_STEP = 0.04   # relative step of a recalibration's finite difference
@@ -92,7 +97,7 @@ class Recalibration:
     name: str
     key: str
     nominal: float
-    rel_range: float
+    prior: float        # 1-sigma of the log factor (relative uncertainty of the nominal value)
 
     def vehicle(self, base, factor: float):
         return override(base, self.key, self.nominal * factor)
@@ -130,7 +135,7 @@ def recalibrations(nominal) -> list[Recalibration]:
     items = list(RECALIBRATIONS)
     for key in CORNERING_STIFFNESS_KEYS:
         if _get(nominal, key) is not None:
-            items.append(("cornering_stiffness", key, 0.2))
+            items.append(("cornering_stiffness", key, 0.05))
             break
     for name, key, rel in items:
         value = _get(nominal, key)

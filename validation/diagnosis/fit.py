@@ -3,7 +3,7 @@
 A hypothesis is fitted over its mechanisms' own parameters (log-scaled when positive,
 bounded by their plausible ranges) *and* the recalibration log factors together, by a
 Levenberg-Marquardt search whose Jacobian is a forward finite difference. The
-recalibrations carry their prior (:data:`~validation.diagnosis.problem.RECAL_PRIOR`) as
+recalibrations carry their priors (:meth:`Problem.recal_sigma`) as
 extra residual rows. Fitting them jointly and nonlinearly is what keeps a misfit from
 being mistaken for a mechanism: a recalibration linearised at the nominal vehicle
 mispredicts a near-limit run by many noise floors, and the mechanism then soaks it up.
@@ -27,11 +27,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from validation.diagnosis.candidates import Candidate
-from validation.diagnosis.problem import RECAL_PRIOR, Problem
+from validation.diagnosis.problem import Problem
 
 MAX_ITERATIONS = 8
 BASELINE_ITERATIONS = 4   # a misfit-only fit far above the floor is only the reference; near it, it converges fast
-RTOL = 2e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
+RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
 ATOL_CHI2 = 2.0
 CI_Z = 1.96              # 95 %
 TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
@@ -100,8 +100,8 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     candidates, start = _library_order(candidates, start)
     variables = [v for c in candidates for v in c.variables]
     k, nR = len(variables), len(problem.recals)
-    lo = np.array([v.z_bounds[0] for v in variables] + [-RECAL_LIMIT * RECAL_PRIOR] * nR)
-    hi = np.array([v.z_bounds[1] for v in variables] + [RECAL_LIMIT * RECAL_PRIOR] * nR)
+    lo = np.concatenate([[v.z_bounds[0] for v in variables], -RECAL_LIMIT * problem.recal_sigma])
+    hi = np.concatenate([[v.z_bounds[1] for v in variables], RECAL_LIMIT * problem.recal_sigma])
     d0 = problem.delta_ref if delta0 is None else np.asarray(delta0, dtype=float)
     z = np.clip(np.concatenate([[v.to_z(x) for v, x in zip(variables, start)], d0[:nR]]), lo + 1e-9, hi - 1e-9)
     steps = np.array([MECH_FD_STEP if v.log else MECH_FD_STEP * max(abs(v.typical), 0.01) for v in variables]
@@ -132,6 +132,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
         drop = cost - costs[best]
         z, (r, sims), cost = trials[best], results[best], costs[best]
         if drop < RTOL * cost or drop < ATOL_CHI2:
+            if reference is not None:
+                reference = None        # converged on the reference's columns: finish with the whole Jacobian
+                continue
             break
     n = r.size - nR
     result = Fit(list(candidates), [v.from_z(float(x)) for v, x in zip(variables, z[:k])], cost, n,
@@ -168,7 +171,7 @@ class _Model:
             self.count += len(new)
             for key, sims in zip(new, out):
                 r = p.vector(p.train, sims)
-                prior = np.asarray(key[self.k:]) / RECAL_PRIOR
+                prior = np.asarray(key[self.k:]) / p.recal_sigma
                 self._cache[key] = (np.concatenate([r, prior]), sims)
         return [self._cache[key] for key in keys]
 
@@ -193,7 +196,7 @@ def _reference_columns(problem: Problem, k: int) -> np.ndarray | None:
     if problem.J_R is None or not problem.J_R.size:
         return None
     nR = problem.J_R.shape[1]
-    return np.vstack([-problem.J_R, np.eye(nR) / RECAL_PRIOR])
+    return np.vstack([-problem.J_R, np.diag(1.0 / problem.recal_sigma)])
 
 
 def _step(J: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:

@@ -111,7 +111,8 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
         say(f"diagnose: profile-likelihood intervals of {', '.join(h.fit.name for h in named(dx)) or 'nothing'}")
         for h in named(dx):
             h.profile = profile_fit(problem, h.fit, dx.s2, max_evals=PROFILE_EVALS)
-            h.fit.ci = [(v.low, v.high) for v in h.profile.variables]
+            # A profile that found a lower point moves the interval there; it still covers the fitted value.
+            h.fit.ci = [(min(v.low, x), max(v.high, x)) for v, x in zip(h.profile.variables, h.fit.values)]
             if h.profile.recentred:
                 dx.reasons.append(f"{h.fit.name}: the profile found a lower chi-square "
                                   f"({h.profile.chi2_centre:.1f} against {h.profile.chi2_fit:.1f}) at "

@@ -5,7 +5,7 @@ widened where an ESC pressure switches: :meth:`Observation.sigma`) on every
 comparison-base sample of every compared channel, concatenated in a fixed order (run,
 then channel). Recalibrations (plain misfits: mass, CG height, yaw inertia, friction,
 cornering stiffness) are log factors with a prior of a few percent
-(:data:`RECAL_PRIOR`). Every hypothesis is fitted with them, nonlinearly
+(each its own, :data:`~validation.diagnosis.candidates.RECALIBRATIONS`). Every hypothesis is fitted with them, nonlinearly
 (:mod:`.fit`); the recalibration-only fit is the reference. Its Jacobian ``J_R`` (the
 output sensitivities per unit log factor at the reference) lets the cheap steps
 (screening, the choice of a second mechanism) profile the recalibrations out
@@ -21,7 +21,6 @@ import numpy as np
 from validation.diagnosis.candidates import FD_STEP, Recalibration
 from validation.diagnosis.dataset import Observation
 
-RECAL_PRIOR = 0.05      # 1-sigma prior of a recalibration log factor (a few percent)
 DIVERGED_SIGMAS = 30.0  # residual of a sample whose replay diverged, in noise floors
 
 
@@ -121,13 +120,18 @@ class Problem:
         J = self.J_R if extra is None else np.column_stack([self.J_R, extra])
         nR = self.J_R.shape[1]
         w = np.zeros(J.shape[1])
-        w[:nR] = 1.0 / RECAL_PRIOR
+        w[:nR] = 1.0 / self.recal_sigma
         A = np.vstack([J, np.diag(w)])
         b = np.concatenate([r, -w[:nR] * at[:nR], np.zeros(J.shape[1] - nR)])
         step, *_ = np.linalg.lstsq(A, b, rcond=None)
         delta = step.copy()
         delta[:nR] += at[:nR]
         return b - A @ step, delta
+
+    @property
+    def recal_sigma(self) -> np.ndarray:
+        """1-sigma priors of the recalibration log factors."""
+        return np.array([rc.prior for rc in self.recals], dtype=float)
 
     def recal_factors(self, delta: np.ndarray) -> dict[str, float]:
         return {rc.name: float(np.exp(d)) for rc, d in zip(self.recals, delta[:len(self.recals)])}

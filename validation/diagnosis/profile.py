@@ -4,7 +4,7 @@ The objective is the fit's own: the training chi-square ``chi2(x) = |rr(x)|^2`` 
 ``x = (z, delta)``, ``z`` the mechanisms' variables in their fit scale (log for a positive
 parameter such as a mount stiffness, linear for a signed one such as a sensor offset) and
 ``delta`` the recalibration log factors, ``rr`` the normalised residual of the training runs
-replayed with that vehicle followed by the recalibration prior rows ``delta / RECAL_PRIOR``
+replayed with that vehicle followed by the recalibration prior rows ``delta / recal_sigma``
 (as :mod:`.fit` builds it). The 95 % interval of a mechanism variable is the set of its
 values where the *profile* (every other variable, recalibrations included, re-optimised)
 stays within ``s2 * chi2.ppf(0.95, 1)`` (3.84 ``s2``) of the minimum, ``s2`` being the
@@ -53,7 +53,7 @@ from scipy.optimize import lsq_linear
 from scipy.stats import chi2 as chi2_dist
 
 from validation.diagnosis.fit import RECAL_LIMIT, Fit
-from validation.diagnosis.problem import RECAL_PRIOR, Problem
+from validation.diagnosis.problem import Problem
 
 G_TOL = 0.05            # a side is done when sqrt(delta chi2) is within this share of its threshold
 AIM_PAST = 1.05         # unbracketed sides aim this far past the threshold (in g) to bracket it
@@ -231,9 +231,9 @@ class _Model:
         return np.concatenate([[v.to_z(float(x)) for v, x in zip(self.variables, values)], delta])
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        limit = RECAL_LIMIT * RECAL_PRIOR
-        lo = np.array([v.z_bounds[0] for v in self.variables] + [-limit] * self.nR)
-        hi = np.array([v.z_bounds[1] for v in self.variables] + [limit] * self.nR)
+        limit = RECAL_LIMIT * self.problem.recal_sigma[:self.nR]
+        lo = np.concatenate([[v.z_bounds[0] for v in self.variables], -limit])
+        hi = np.concatenate([[v.z_bounds[1] for v in self.variables], limit])
         return lo, hi
 
     def run(self, xs) -> tuple[list[np.ndarray], list[float]]:
@@ -242,7 +242,7 @@ class _Model:
         vehicles = [dataclasses.replace(self.fit, values=[v.from_z(float(z)) for v, z in zip(self.variables, x)],
                                         delta=np.array(x[self.k:])).vehicle(p) for x in xs]
         self.evaluations += len(vehicles)
-        rrs = [np.concatenate([p.vector(p.train, sims), np.asarray(x[self.k:]) / RECAL_PRIOR])
+        rrs = [np.concatenate([p.vector(p.train, sims), np.asarray(x[self.k:]) / p.recal_sigma[:self.nR]])
                for x, sims in zip(xs, p.evaluator.run(vehicles, p.train))]
         return rrs, [float(rr @ rr) for rr in rrs]
 
