@@ -29,7 +29,7 @@ import numpy as np
 from validation.diagnosis.candidates import Candidate
 from validation.diagnosis.problem import Problem
 
-MAX_ITERATIONS = 8
+MAX_ITERATIONS = 10
 BASELINE_ITERATIONS = 4   # a misfit-only fit far above the floor is only the reference; near it, it converges fast
 RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
 ATOL_CHI2 = 2.0
@@ -40,6 +40,7 @@ TRIAL_SCALES = (1.0, 2.0)        # multiples of the step tried per iteration, in
 SHORT_SCALES = (0.25, 0.5)       # ... and, when both overshoot, these
 MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
 RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
+TRUST_LOG = 0.5          # one step's trust region of a log-scaled mechanism variable
 RECAL_LIMIT = 4.0        # recalibration log factors are bounded at this many prior sigmas
 
 
@@ -106,6 +107,10 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     z = np.clip(np.concatenate([[v.to_z(x) for v, x in zip(variables, start)], d0[:nR]]), lo + 1e-9, hi - 1e-9)
     steps = np.array([MECH_FD_STEP if v.log else MECH_FD_STEP * max(abs(v.typical), 0.01) for v in variables]
                      + [math.log1p(RECAL_FD_STEP)] * nR)
+    # Trust region of one step: a mechanism's factor e^0.5 (or half its typical value), a recalibration's
+    # prior sigma; a step from stale columns may otherwise fly to a range limit and crawl back.
+    region = np.concatenate([[TRUST_LOG if v.log else TRUST_LOG * max(abs(v.typical), 0.01) for v in variables],
+                             problem.recal_sigma])
     model = _Model(problem, candidates, variables)
     r, sims = model.evaluate([z])[0]
     cost = float(r @ r)
@@ -115,7 +120,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
         # The recalibrations' columns are the reference fit's while they serve (they hardly depend
         # on the mechanism): an iteration then costs a replay per mechanism variable, not per variable.
         J = model.jacobian(z, r, steps, hi, only=k if reference is not None else None, rest=reference)
-        gn = _step(J, r, TRIAL_DAMPING)
+        gn = _bounded(_step(J, r, TRIAL_DAMPING), region)
         trials = [np.clip(z + f * gn, lo, hi) for f in TRIAL_SCALES]
         results = model.evaluate(trials)
         costs = [float(rt @ rt) for rt, _ in results]
@@ -197,6 +202,12 @@ def _reference_columns(problem: Problem, k: int) -> np.ndarray | None:
         return None
     nR = problem.J_R.shape[1]
     return np.vstack([-problem.J_R, np.diag(1.0 / problem.recal_sigma)])
+
+
+def _bounded(dz: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """``dz`` shortened (direction kept) so that no variable moves more than its ``region``."""
+    ratio = float(np.max(np.abs(dz) / region)) if dz.size else 0.0
+    return dz / ratio if ratio > 1.0 else dz
 
 
 def _step(J: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:
