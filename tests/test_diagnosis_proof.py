@@ -23,11 +23,12 @@ from pathlib import Path
 
 import pytest
 
-from plant.vehicle import DEFAULT_VEHICLE, load_vehicle
 from replay.proving_ground import generate_campaign
 from trackreplay import catalog
 from trackreplay.errors import atomic_output
 from validation.diagnosis.pipeline import diagnose
+
+from test_diagnosis import _split, _stiffer_front_bar  # the CI part's effect helpers (tests/ is on sys.path)
 
 pytestmark = pytest.mark.proof
 
@@ -37,7 +38,6 @@ REPORT = Path(__file__).resolve().parents[1] / "out" / "proof-diagnosis.md"
 
 ROLL, ROLL_RATE, YAW_RATE, AY = (catalog.get(n).name for n in
                                  ("roll_angle", "roll_rate", "yaw_rate", "lateral_acceleration"))
-BAR = "front.anti_roll_bar.torsional_rate_n_m_rad"
 
 # mechanism -> (effect NAME.PARAM=VALUE at a realistic magnitude, tolerance on the main parameter)
 CASES = {
@@ -64,17 +64,6 @@ AFFECTED = {
 }
 PAIRS = (("body_mount_compliance", "accelerometer_gravity"), ("steering_compliance", "sensor_offset"),
          ("tire_relaxation", "aero_drag"))
-
-
-def _split(effect: str) -> tuple[str, float]:
-    key, _, value = effect.partition("=")
-    return key, float(value)
-
-
-def _stiffer_front_bar() -> str:
-    """A front anti-roll bar 1.8x the nominal: neither a library mechanism nor a recalibration."""
-    rate = load_vehicle(DEFAULT_VEHICLE).front.anti_roll_bar.torsional_rate_n_m_rad
-    return f"{BAR}={1.8 * rate!r}"
 
 
 @pytest.fixture(scope="module")
