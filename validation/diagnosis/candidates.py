@@ -40,7 +40,6 @@ RECALIBRATIONS = (
     ("road_friction", "surface.friction_coefficient", 0.04),
 )
 CORNERING_STIFFNESS_KEYS = ("tire.cornering_stiffness_scale", "tire.lateral_stiffness_scale", "tire.cy_scale")
-FD_STEP = 0.04   # relative step of a recalibration's finite difference
 
 
 @dataclass(frozen=True)

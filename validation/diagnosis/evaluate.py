@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from concurrent.futures import ProcessPoolExecutor
-from types import MappingProxyType
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +29,8 @@ from replay.simulate import DEFAULT_VEHICLE, SimulationSetup, simulate
 from trackreplay import catalog
 from trackreplay.errors import TrackreplayError
 from validation.diagnosis.dataset import SWITCHED_CHANNELS, ZEROED_CHANNELS, quiet_mean
-from validation.diagnosis.sensor import as_filtered, butterworth_delay_s, measurement_mechanisms, seen
+from validation.diagnosis.sensor import (as_filtered, butterworth_delay_s, measurement_mechanisms, seen,
+                                         without_mechanisms)
 
 # The simulation is logged at 200 Hz and read at the recording's own sample times, then onto the
 # base exactly as the recording was (a 100 Hz log moves a near-limit run's roll rate by noise
@@ -133,10 +133,7 @@ def replay_on_base(job: ReplayJob) -> dict:
 
 def without_hydraulics(vehicle):
     """``vehicle`` without ``brake_hydraulics``: recorded caliper pressures have been through the real ones."""
-    if "brake_hydraulics" not in vehicle.mechanisms:
-        return vehicle
-    kept = {n: p for n, p in vehicle.mechanisms.items() if n != "brake_hydraulics"}
-    return dataclasses.replace(vehicle, mechanisms=MappingProxyType(kept))
+    return without_mechanisms(vehicle, ("brake_hydraulics",))
 
 
 def _simulated(job: ReplayJob, esc: str, vehicle, measured, switched: list | None = None):

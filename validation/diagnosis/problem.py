@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from validation.diagnosis.candidates import FD_STEP, Recalibration
+from validation.diagnosis.candidates import Recalibration
 from validation.diagnosis.dataset import Observation
 
 DIVERGED_SIGMAS = 30.0  # residual of a sample whose replay diverged, in noise floors

@@ -45,10 +45,15 @@ def measurement_mechanisms(vehicle) -> tuple[object, dict]:
 
     registry = hooks.registry()
     measured = {n: p for n, p in vehicle.mechanisms.items() if getattr(registry.get(n), "kind", "") == "measurement"}
-    if not measured:
-        return vehicle, {}
-    kept = {n: p for n, p in vehicle.mechanisms.items() if n not in measured}
-    return dataclasses.replace(vehicle, mechanisms=MappingProxyType(kept)), measured
+    return without_mechanisms(vehicle, measured), measured
+
+
+def without_mechanisms(vehicle, names) -> object:
+    """``vehicle`` with the mechanisms ``names`` switched off (itself when it has none of them)."""
+    if not any(n in vehicle.mechanisms for n in names):
+        return vehicle
+    kept = {n: p for n, p in vehicle.mechanisms.items() if n not in names}
+    return dataclasses.replace(vehicle, mechanisms=MappingProxyType(kept))
 
 
 def sensor_model(measurement, measured: dict) -> SensorModel:
