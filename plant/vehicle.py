@@ -327,7 +327,35 @@ def override(vehicle: Vehicle, dotted: str, value: Any, *, file: str = "--set") 
     return from_dict(data, file=file, base_dir=vehicle.base_dir)
 
 
+def principal_moments(body: BodyInertia) -> tuple[float, float, float]:
+    """Principal moments of inertia of ``body`` (ascending), kg*m^2."""
+    import numpy as np
+
+    t = np.array([[body.ixx_kg_m2, -body.ixy_kg_m2, -body.ixz_kg_m2],
+                  [-body.ixy_kg_m2, body.iyy_kg_m2, -body.iyz_kg_m2],
+                  [-body.ixz_kg_m2, -body.iyz_kg_m2, body.izz_kg_m2]])
+    a, b, c = (float(x) for x in np.linalg.eigvalsh(t))
+    return a, b, c
+
+
+def is_rigid_body(body: BodyInertia) -> bool:
+    """Whether ``body``'s inertia tensor is one a mass distribution can have: no principal
+    moment exceeds the sum of the other two (pybullet zeroes a tensor that fails this, silently)."""
+    a, b, c = principal_moments(body)
+    return a >= -1e-12 and a + b >= c * (1.0 - 1e-9)
+
+
+def _check_bodies(bodies: Bodies, file) -> None:
+    for f in dataclasses.fields(bodies):
+        body = getattr(bodies, f.name)
+        if isinstance(body, BodyInertia) and not is_rigid_body(body):
+            moments = ", ".join(f"{m:.6g}" for m in principal_moments(body))
+            raise ConfigError(file, f"not the inertia of a rigid body: principal moments {moments} kg*m^2 "
+                              "(one exceeds the sum of the other two)", where=f"key 'bodies.{f.name}'")
+
+
 def _check_consistency(v: "_CoreVehicle", file) -> None:
+    _check_bodies(v.bodies, file)
     for axle_name in ("front", "rear"):
         axle = getattr(v, axle_name)
         s, d = axle.spring, axle.damper

@@ -118,6 +118,22 @@ def test_out_of_range_key_names_key_and_file(tmp_path):
     assert "out of range" in str(exc.value)
 
 
+def test_an_inertia_no_rigid_body_can_have_is_an_error(tmp_path):
+    # Izz 1.2x the seed's exceeds Ixx + Iyy (963 + 4720 kg m^2): pybullet would zero the tensor silently.
+    data = _raw()
+    data["bodies"]["chassis"]["izz_kg_m2"] = 1.2 * data["bodies"]["chassis"]["izz_kg_m2"]
+    path = _write(tmp_path, data)
+    with pytest.raises(ConfigError) as exc:
+        load_vehicle(path)
+    assert "bodies.chassis" in str(exc.value) and str(path) in str(exc.value)
+    assert "rigid body" in str(exc.value)
+    # the diagnosis's yaw-inertia recalibration stops inside that limit (1.13x here)
+    from validation.diagnosis.candidates import recalibrations
+    yaw = next(r for r in recalibrations(load_vehicle(DEFAULT_VEHICLE)) if r.name == "yaw_inertia")
+    assert 1.12 < yaw.max_factor < 1.14
+    assert load_vehicle(DEFAULT_VEHICLE).bodies.chassis.izz_kg_m2 * yaw.max_factor < 963.4 + 4719.8
+
+
 def test_unknown_and_mistyped_keys_are_errors(tmp_path):
     data = _raw()
     data["brakes"]["front"]["pad_fricton"] = 0.4

@@ -22,7 +22,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from plant.vehicle import override
+from plant.vehicle import is_rigid_body, override
 
 # Parameters whose effect grows as they fall (stiffnesses: the compliance is the effect).
 INVERSE_EFFECT = ("roll_stiffness", "pitch_stiffness", "series_stiffness", "stiffness")
@@ -97,6 +97,7 @@ class Recalibration:
     key: str
     nominal: float
     prior: float        # 1-sigma of the log factor (relative uncertainty of the nominal value)
+    max_factor: float = math.inf   # the largest factor the vehicle admits (see recalibrations())
 
     def vehicle(self, base, factor: float):
         return override(base, self.key, self.nominal * factor)
@@ -139,8 +140,33 @@ def recalibrations(nominal) -> list[Recalibration]:
     for name, key, rel in items:
         value = _get(nominal, key)
         if value is not None and value > 0:
-            out.append(Recalibration(name, key, float(value), rel))
+            out.append(Recalibration(name, key, float(value), rel, _max_factor(nominal, key)))
     return out
+
+
+def _max_factor(nominal, key: str) -> float:
+    """The largest factor on ``key`` that leaves the chassis a rigid body (inf for other keys).
+
+    The nominal chassis's yaw moment is 14 % below the sum of its roll and pitch moments: a yaw
+    inertia 15 % up, with the others kept, is no mass distribution at all (pybullet then zeroes
+    the tensor and the replay is garbage). Held 1 % inside that limit.
+    """
+    prefix = "bodies.chassis."
+    if not key.startswith(prefix) or not key.endswith("_kg_m2"):
+        return math.inf
+    field_name = key[len(prefix):]
+    body = nominal.bodies.chassis
+
+    def rigid(factor):
+        return is_rigid_body(dataclasses.replace(body, **{field_name: getattr(body, field_name) * factor}))
+
+    lo, hi = 1.0, 4.0
+    if rigid(hi):
+        return math.inf
+    for _ in range(50):   # bisection to 1e-12: the limit is a root of a 3x3 eigenvalue condition
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rigid(mid) else (lo, mid)
+    return lo * 0.99
 
 
 def _get(obj, dotted: str):

@@ -41,7 +41,6 @@ SHORT_SCALES = (0.25, 0.5)       # ... and, when both overshoot, these
 MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
 RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
 TRUST_LOG = 0.5          # one step's trust region of a log-scaled mechanism variable
-RECAL_LIMIT = 4.0        # recalibration log factors are bounded at this many prior sigmas
 
 
 @dataclass
@@ -101,8 +100,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     candidates, start = _library_order(candidates, start)
     variables = [v for c in candidates for v in c.variables]
     k, nR = len(variables), len(problem.recals)
-    lo = np.concatenate([[v.z_bounds[0] for v in variables], -RECAL_LIMIT * problem.recal_sigma])
-    hi = np.concatenate([[v.z_bounds[1] for v in variables], RECAL_LIMIT * problem.recal_sigma])
+    r_lo, r_hi = problem.recal_bounds
+    lo = np.concatenate([[v.z_bounds[0] for v in variables], r_lo])
+    hi = np.concatenate([[v.z_bounds[1] for v in variables], r_hi])
     d0 = problem.delta_ref if delta0 is None else np.asarray(delta0, dtype=float)
     z = np.clip(np.concatenate([[v.to_z(x) for v, x in zip(variables, start)], d0[:nR]]), lo + 1e-9, hi - 1e-9)
     steps = np.array([MECH_FD_STEP if v.log else MECH_FD_STEP * max(abs(v.typical), 0.01) for v in variables]

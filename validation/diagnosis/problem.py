@@ -22,6 +22,7 @@ from validation.diagnosis.candidates import Recalibration
 from validation.diagnosis.dataset import Observation
 
 DIVERGED_SIGMAS = 30.0  # residual of a sample whose replay diverged, in noise floors
+RECAL_LIMIT = 4.0       # recalibration log factors are bounded at this many prior sigmas (and the vehicle's limit)
 
 
 @dataclass
@@ -132,6 +133,14 @@ class Problem:
     def recal_sigma(self) -> np.ndarray:
         """1-sigma priors of the recalibration log factors."""
         return np.array([rc.prior for rc in self.recals], dtype=float)
+
+    @property
+    def recal_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the recalibration log factors: :data:`RECAL_LIMIT` prior sigmas,
+        and no further than the vehicle admits (a yaw inertia that leaves the chassis a rigid body)."""
+        sigma = self.recal_sigma
+        cap = np.array([np.log(rc.max_factor) for rc in self.recals], dtype=float)
+        return -RECAL_LIMIT * sigma, np.minimum(RECAL_LIMIT * sigma, cap)
 
     def recal_factors(self, delta: np.ndarray) -> dict[str, float]:
         return {rc.name: float(np.exp(d)) for rc, d in zip(self.recals, delta[:len(self.recals)])}

@@ -52,7 +52,7 @@ import numpy as np
 from scipy.optimize import lsq_linear
 from scipy.stats import chi2 as chi2_dist
 
-from validation.diagnosis.fit import RECAL_LIMIT, Fit
+from validation.diagnosis.fit import MECH_FD_STEP, RECAL_FD_STEP, Fit
 from validation.diagnosis.problem import Problem
 
 G_TOL = 0.05            # a side is done when sqrt(delta chi2) is within this share of its threshold
@@ -60,9 +60,6 @@ AIM_PAST = 1.05         # unbracketed sides aim this far past the threshold (in 
 MAX_EXPAND = 4.0        # an unbracketed step grows at most this much past the farthest probe
 MAX_RECENTRES = 2       # a lower probe becomes the centre at most this often
 AT_LIMIT_Z = 1e-6       # a value this close to its range limit (z units) is at the limit
-FD_LOG_STEP = 0.05      # Jacobian step of a log variable (5 %), as the fit's
-FD_LINEAR_STEP = 0.05   # ... of a linear one, times max(|typical|, 0.01)
-FD_RECAL_STEP = 0.04    # ... of a recalibration log factor
 
 
 @dataclass
@@ -231,9 +228,9 @@ class _Model:
         return np.concatenate([[v.to_z(float(x)) for v, x in zip(self.variables, values)], delta])
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        limit = RECAL_LIMIT * self.problem.recal_sigma[:self.nR]
-        lo = np.concatenate([[v.z_bounds[0] for v in self.variables], -limit])
-        hi = np.concatenate([[v.z_bounds[1] for v in self.variables], limit])
+        r_lo, r_hi = self.problem.recal_bounds
+        lo = np.concatenate([[v.z_bounds[0] for v in self.variables], r_lo[:self.nR]])
+        hi = np.concatenate([[v.z_bounds[1] for v in self.variables], r_hi[:self.nR]])
         return lo, hi
 
     def run(self, xs) -> tuple[list[np.ndarray], list[float]]:
@@ -252,9 +249,9 @@ class _Model:
         for j in columns:
             if j < self.k:
                 v = self.variables[j]
-                h = FD_LOG_STEP if v.log else FD_LINEAR_STEP * max(abs(v.typical), 0.01)
+                h = MECH_FD_STEP if v.log else MECH_FD_STEP * max(abs(v.typical), 0.01)   # the fit's steps
             else:
-                h = FD_RECAL_STEP
+                h = math.log1p(RECAL_FD_STEP)
             steps[j] = h if centre.x[j] + h <= hi[j] else -h
         rrs, _ = self.run([centre.x + np.eye(self.size)[j] * h for j, h in steps.items()])
         J = np.zeros((centre.rr.size, self.size))
