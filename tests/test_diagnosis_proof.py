@@ -190,20 +190,51 @@ def test_pairs(pair, pool, tmp_path, table):
 
 
 def _write_table(rows: list[dict]) -> None:
-    passed = sum(1 for r in rows if not r["failures"])
+    """Write the table; rows of cases not run this time are kept from the last table, with their date."""
+    today = f"{datetime.now(timezone.utc):%Y-%m-%d}"
+    for r in rows:
+        r["date"] = today
+    merged = {r["case"]: r for r in _previous_rows()}
+    merged.update({r["case"]: r for r in rows})
+    rows = list(merged.values())
+    passed = sum(1 for r in rows if _result(r) == "pass")
     lines = [
         "# Diagnosis proof on concealed effects (`make proof`)",
         "",
-        f"{datetime.now(timezone.utc):%Y-%m-%d}, tests/test_diagnosis_proof.py: each case is a proving-ground "
+        f"tests/test_diagnosis_proof.py: each case is a proving-ground "
         f"`diagnosis` campaign (12 runs: 8 train, 4 holdout) with only its effects on, `--perturb default "
         f"--noise default`, seed {SEED}. Main parameter within 25 % (35 % for tire_relaxation and sensor_lag); "
         f"time = generation + diagnosis on 2 cores. {passed} of {len(rows)} cases pass.",
         "",
-        "| case | verdict | named | main parameter: fitted / true | result | time |",
-        "|---|---|---|---|---|---|",
+        HEADER,
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        result = "pass" if not r["failures"] else "FAIL: " + "; ".join(r["failures"]).replace("|", "/")
-        lines.append(f"| {r['case']} | {r['verdict']} | {r['named']} | {r['fitted']} | {result} | {r['time']} |")
+        cells = (r["case"], r["verdict"], r["named"], r["fitted"], _result(r), r["time"], r["date"])
+        lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
     with atomic_output(REPORT) as tmp:
         tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+HEADER = "| case | verdict | named | main parameter: fitted / true | result | time | date |"
+
+
+def _result(row: dict) -> str:
+    if "result" in row:
+        return row["result"]
+    return "pass" if not row["failures"] else "FAIL: " + "; ".join(row["failures"])
+
+
+def _previous_rows() -> list[dict]:
+    """The rows of the last table (a run of part of the proof keeps the other cases' latest result)."""
+    if not REPORT.exists():
+        return []
+    rows, keys = [], ("case", "verdict", "named", "fitted", "result", "time", "date")
+    lines = REPORT.read_text(encoding="utf-8").splitlines()
+    if HEADER not in lines:
+        return []
+    for line in lines[lines.index(HEADER) + 2:]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == len(keys):
+            rows.append(dict(zip(keys, cells)))
+    return rows

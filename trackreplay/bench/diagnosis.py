@@ -22,14 +22,13 @@ from pathlib import Path
 
 from trackreplay.bench import Comparison, benchmark
 
-#: mechanism -> (main parameter, value put in)
+#: mechanism -> (main parameter, value put in). Four mechanisms (32 diagnoses of 9 runs, about
+#: 50 min on 2 cores); the other eight are covered case by case by ``make proof``.
 MECHANISMS = {
     "body_mount_compliance": ("body_mount_compliance.roll_stiffness", 2.5e5),
     "steering_compliance": ("steering_compliance.compliance", 3.0e-5),
     "accelerometer_gravity": ("accelerometer_gravity.gravity_scale", 1.0),
     "sensor_offset": ("sensor_offset.offset_x", -0.8),
-    "tire_relaxation": ("tire_relaxation.lateral_length", 1.3),
-    "sensor_lag": ("sensor_lag.time_constant", 0.03),
 }
 NOISE_LEVELS = ("x0.5", "x1", "x2", "x4")
 SEEDS = (21, 22)
@@ -74,18 +73,25 @@ def one_cell(name, key, truth, noise, seeds, pool, workdir) -> dict:
 
 
 def recovery_table(mechanisms, noise_levels, seeds, pool, workdir) -> list[dict]:
-    return [one_cell(name, key, truth, noise, seeds, pool, workdir)
-            for name, (key, truth) in mechanisms.items() for noise in noise_levels]
+    """The table's rows; each printed as soon as its cell is done (a long run shows its progress)."""
+    print(HEADER, flush=True)
+    rows = []
+    for name, (key, truth) in mechanisms.items():
+        for noise in noise_levels:
+            rows.append(one_cell(name, key, truth, noise, seeds, pool, workdir))
+            print(_row(rows[-1]), flush=True)
+    return rows
 
 
-def markdown(rows) -> str:
-    out = ["| mechanism | noise | seeds | top-1 | median param. error | false discoveries/run |",
-           "|---|---|---|---|---|---|"]
-    for r in rows:
-        err = "-" if math.isnan(r["median_error"]) else f"{100 * r['median_error']:.1f} %"
-        out.append(f"| {r['mechanism']} | {r['noise']} | {r['seeds']} | {100 * r['top1']:.0f} % | {err} | "
-                   f"{r['false_discovery']:.2f} |")
-    return "\n".join(out)
+HEADER = ("| mechanism | noise | seeds | top-1 | median param. error | false discoveries/run |\n"
+          "|---|---|---|---|---|---|")
+
+
+def _row(r) -> str:
+    err = "-" if math.isnan(r["median_error"]) else f"{100 * r['median_error']:.1f} %"
+    return (f"| {r['mechanism']} | {r['noise']} | {r['seeds']} | {100 * r['top1']:.0f} % | {err} | "
+            f"{r['false_discovery']:.2f} |")
+
 
 
 def time_full_campaign(pool, workdir) -> float:
@@ -109,7 +115,6 @@ def run(quick: bool) -> list[Comparison]:
           + (" (quick: one cell, no 12-run timing)" if quick else ""), flush=True)
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(WORKERS) as pool:
         rows = recovery_table(mechs, levels, seeds, pool, tmp)
-        print(markdown(rows), flush=True)
         twelve = math.nan if quick else time_full_campaign(pool, tmp)
     if not quick:
         print(f"time to diagnose the 12-run diagnosis campaign on {WORKERS} cores: {twelve:.0f} s (target <= 180 s)")
