@@ -29,8 +29,8 @@ from replay.simulate import DEFAULT_VEHICLE, SimulationSetup, simulate
 from trackreplay import catalog
 from trackreplay.errors import TrackreplayError
 from validation.diagnosis.dataset import SWITCHED_CHANNELS, ZEROED_CHANNELS, quiet_mean
-from validation.diagnosis.sensor import (as_filtered, butterworth_delay_s, measurement_mechanisms, seen,
-                                         without_mechanisms)
+from validation.diagnosis.sensor import (as_filtered, butterworth_delay_s, measurement_mechanisms,
+                                         road_gravity_of, seen, without_mechanisms)
 
 # The simulation is logged at 200 Hz and read at the recording's own sample times, then onto the
 # base exactly as the recording was (a 100 Hz log moves a near-limit run's roll rate by noise
@@ -143,7 +143,7 @@ def _simulated(job: ReplayJob, esc: str, vehicle, measured, switched: list | Non
     frame, t0 = replay_frame(job.path, esc, vehicle, entry_speed_mps=job.entry_speed_mps, record=record,
                              measurement=job.measurement, quiet=job.quiet, output_rate_hz=rate)
     if job.measurement is not None:
-        frame = seen(frame, job.measurement, measured)
+        frame = seen(frame, job.measurement, measured, road_gravity_of(vehicle))
     return frame, t0
 
 

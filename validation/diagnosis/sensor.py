@@ -56,8 +56,12 @@ def without_mechanisms(vehicle, names) -> object:
     return dataclasses.replace(vehicle, mechanisms=MappingProxyType(kept))
 
 
-def sensor_model(measurement, measured: dict) -> SensorModel:
-    """The sensor a diagnosis hypothesis says recorded the run: the stated one, deviated by ``measured``."""
+def sensor_model(measurement, measured: dict, gravity_world=None) -> SensorModel:
+    """The sensor a diagnosis hypothesis says recorded the run: the stated one, deviated by ``measured``.
+
+    ``gravity_world`` (m/s^2, the plant's road frame) is the hypothesis's: a crossfall or grade
+    (:mod:`plant.mechanisms.road`) tilts what a body-fixed accelerometer reads; default level.
+    """
     position = list(measurement.sensor_position_m or (0.0, 0.0, 0.0))
     off = measured.get("sensor_offset")
     if off is not None:
@@ -74,16 +78,29 @@ def sensor_model(measurement, measured: dict) -> SensorModel:
     if lag is not None:
         kw = dict(lag_time_constant=float(lag.time_constant), lag_delay=float(lag.delay),
                   lag_channels=tuple(lag.channels))
+    if gravity_world is not None:
+        kw["gravity_world"] = tuple(float(v) for v in gravity_world)
     return SensorModel(position_m=tuple(float(v) for v in position), accel_frame=frame, gravity_scale=scale,
                        mount_roll=float(roll), mount_pitch=float(pitch), **kw)
 
 
-def seen(frame: pd.DataFrame, measurement, measured: dict) -> pd.DataFrame:
+def road_gravity_of(vehicle) -> tuple[float, float, float] | None:
+    """Gravity in the road frame of ``vehicle``'s ``road`` mechanism (None: a level road)."""
+    road = (getattr(vehicle, "mechanisms", {}) or {}).get("road")
+    if road is None:
+        return None
+    from plant.mechanisms.road import road_gravity
+    from trackreplay.units import STANDARD_GRAVITY
+
+    return road_gravity(STANDARD_GRAVITY, road.crossfall_angle, road.grade_angle)
+
+
+def seen(frame: pd.DataFrame, measurement, measured: dict, gravity_world=None) -> pd.DataFrame:
     """``frame`` (simulated, ideal CG values) as the hypothesised sensor reads it (lever arm, gravity, lag).
 
     The stated anti-alias filters are applied per channel by :func:`as_filtered`.
     """
-    model = sensor_model(measurement, measured)
+    model = sensor_model(measurement, measured, gravity_world)
     lag = (model.lag_time_constant, model.lag_delay)
     out = sensor_readings(frame, dataclasses.replace(model, lag_time_constant=0.0, lag_delay=0.0))
     if lag != (0.0, 0.0):
