@@ -174,7 +174,10 @@ def test_measurement_models_leave_the_physics_alone(name):
     for channel in S.WATCH:
         if channel not in rewritten:
             assert np.array_equal(nom[channel], res[channel]), channel
-    assert any(S.rel_change(nom, res, c) > 0.03 for c in rewritten)
+    # sorted, and only the watched ones: a set's order changes with the hash seed, and a channel
+    # the run does not log (vertical_velocity) raised KeyError when it came first
+    logged = sorted(c for c in rewritten if c in nom)
+    assert logged and any(S.rel_change(nom, res, c) > 0.03 for c in logged)
 
 
 def test_swd_accelerometer_gravity():
