@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from plant.vehicle import inertia_tensor
 from trackreplay.catalog import CORNERS
 
 Vec3 = tuple[float, float, float]
@@ -187,13 +188,6 @@ class MassProperties:
     static_spring_force: dict  # corner -> N, generalised suspension force at design (sprung load)
 
 
-def _tensor(b) -> np.ndarray:
-    """Inertia tensor (kg m^2) of a BodyInertia with product integrals Ixy = int(x y dm)."""
-    return np.array([[b.ixx_kg_m2, -b.ixy_kg_m2, -b.ixz_kg_m2],
-                     [-b.ixy_kg_m2, b.iyy_kg_m2, -b.iyz_kg_m2],
-                     [-b.ixz_kg_m2, -b.iyz_kg_m2, b.izz_kg_m2]])
-
-
 def _point(m: float, d) -> np.ndarray:
     d = np.asarray(d, float)
     return m * (float(d @ d) * np.eye(3) - np.outer(d, d))
@@ -243,7 +237,7 @@ def mass_properties(vehicle, wheel_centres: dict, gravity: float) -> MassPropert
     # Chassis link: the seed's body plus the chassis-side arm parts.
     m_link = b.chassis.mass_kg + sum(m for m, _ in chassis_parts)
     link_cg = (b.chassis.mass_kg * body_cg + sum(m * p for m, p in chassis_parts)) / m_link
-    tensor = _tensor(b.chassis) + _point(b.chassis.mass_kg, body_cg - link_cg)
+    tensor = inertia_tensor(b.chassis) + _point(b.chassis.mass_kg, body_cg - link_cg)
     for m, p in chassis_parts:
         tensor = tensor + _point(m, p - link_cg)
     # Static loads: moment balance about the rear axle (lateral symmetry assumed).

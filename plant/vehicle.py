@@ -327,14 +327,20 @@ def override(vehicle: Vehicle, dotted: str, value: Any, *, file: str = "--set") 
     return from_dict(data, file=file, base_dir=vehicle.base_dir)
 
 
+def inertia_tensor(body: BodyInertia):
+    """Inertia tensor of ``body`` about its CG (products given as ``Ixy = int(x y dm)``), kg*m^2."""
+    import numpy as np
+
+    return np.array([[body.ixx_kg_m2, -body.ixy_kg_m2, -body.ixz_kg_m2],
+                     [-body.ixy_kg_m2, body.iyy_kg_m2, -body.iyz_kg_m2],
+                     [-body.ixz_kg_m2, -body.iyz_kg_m2, body.izz_kg_m2]])
+
+
 def principal_moments(body: BodyInertia) -> tuple[float, float, float]:
     """Principal moments of inertia of ``body`` (ascending), kg*m^2."""
     import numpy as np
 
-    t = np.array([[body.ixx_kg_m2, -body.ixy_kg_m2, -body.ixz_kg_m2],
-                  [-body.ixy_kg_m2, body.iyy_kg_m2, -body.iyz_kg_m2],
-                  [-body.ixz_kg_m2, -body.iyz_kg_m2, body.izz_kg_m2]])
-    a, b, c = (float(x) for x in np.linalg.eigvalsh(t))
+    a, b, c = (float(x) for x in np.linalg.eigvalsh(inertia_tensor(body)))
     return a, b, c
 
 
