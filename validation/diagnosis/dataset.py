@@ -42,6 +42,12 @@ SWITCHED_CHANNELS = tuple(catalog.get(n).name for n in (
     "brake_pressure_fl", "brake_pressure_fr", "brake_pressure_rl", "brake_pressure_rr"))
 SWITCH_TIMING_S = 0.01
 
+#: An ESC run's motion is replayed from the recorded caliper pressures, which say where a pressure
+#: switched only to within a sample (a model ESC steps 90 bar in 1 ms, the DAQ logs 200 Hz): the
+#: motion's residual there is weighted by ``sqrt(floor^2 + reconstruction^2)``, ``reconstruction``
+#: the change in the replayed motion when every pressure is read this share of a sample later.
+PRESSURE_TIMING_SAMPLES = 1.0
+
 EVAL_RATE_HZ = 50.0      # the residual is compared on this uniform base (dynamics below 10 Hz)
 
 LEAD_IN_S = 0.5          # the comparison starts this long before the steer start
@@ -105,6 +111,10 @@ class Observation:
         (:data:`ZEROED_CHANNELS`), SI.
     slopes : dict
         Channel -> recorded rate of change on ``t`` (:data:`SWITCHED_CHANNELS`), SI/s.
+    reconstruction : dict
+        Channel -> how far the replayed motion moves, on ``t``, when the recorded caliper
+        pressures are read :data:`PRESSURE_TIMING_SAMPLES` of a sample later (ESC runs only;
+        set by :meth:`~validation.diagnosis.problem.Problem.prepare`), SI.
     """
 
     info: RunInfo
@@ -118,14 +128,26 @@ class Observation:
     entry_speed_mps: float | None = None
     zero_offsets: dict = None
     slopes: dict = None
+    reconstruction: dict = None
 
     def sigma(self, channel: str, floor: float) -> np.ndarray | float:
         """The residual's standard deviation per base sample: the noise floor, widened where a
-        switched channel steps (:data:`SWITCHED_CHANNELS`)."""
+        switched channel steps (:data:`SWITCHED_CHANNELS`) and where an ESC run's motion depends on
+        when, within a sample, its recorded pressures switched (:attr:`reconstruction`)."""
         slope = (self.slopes or {}).get(channel)
-        if slope is None:
-            return floor
-        return np.sqrt(floor * floor + (SWITCH_TIMING_S * slope) ** 2)
+        if slope is not None:
+            return np.sqrt(floor * floor + (SWITCH_TIMING_S * slope) ** 2)
+        shift = (self.reconstruction or {}).get(channel)
+        if shift is not None:
+            return np.sqrt(floor * floor + shift * shift)
+        return floor
+
+    @property
+    def pressure_interval_s(self) -> float | None:
+        """Median sample interval of the recorded caliper pressures (None without them), s."""
+        steps = [np.median(np.diff(self.native[c][0])) for c in SWITCHED_CHANNELS
+                 if c in self.native and self.native[c][0].size > 2]
+        return float(max(steps)) if steps else None
 
     def sample_times(self) -> dict[str, np.ndarray]:
         """Channel -> the recording's own sample times that bracket the base (for reading a simulation alike)."""

@@ -60,17 +60,20 @@ class ReplayJob:
     entry_speed_mps: float | None = None
     quiet: tuple = ()
     sample_times: dict | None = None     # channel -> the recording's own sample times (s) over the base
+    pressure_delay_s: float = 0.0        # the recorded caliper pressures read this much later (motion only)
 
 
 def replay_frame(path: str, esc: str, vehicle, vehicle_file: str = DEFAULT_VEHICLE,
                  entry_speed_mps: float | None = None, record: tuple[str, ...] | None = None,
-                 measurement=None, quiet: tuple = (), output_rate_hz: float = OUTPUT_RATE_HZ):
+                 measurement=None, quiet: tuple = (), output_rate_hz: float = OUTPUT_RATE_HZ,
+                 pressure_delay_s: float = 0.0):
     """The simulated frame of the recording at ``path`` replayed through ``vehicle``.
 
     ``entry_speed_mps`` replaces the replay's own entry-speed rule; ``record``
     limits the logged channels. With ``esc='recorded'`` the recorded caliper
     pressures drive the brakes (:func:`caliper_pressures`: zeroed over ``quiet``
-    and advanced by the stated filter's delay from ``measurement``).
+    and advanced by the stated filter's delay from ``measurement``, then delayed by
+    ``pressure_delay_s``).
 
     Returns
     -------
@@ -91,21 +94,23 @@ def replay_frame(path: str, esc: str, vehicle, vehicle_file: str = DEFAULT_VEHIC
         lead_s=setup.communication_interval_s)
     brakes = None
     if esc == "recorded":
-        brakes = RecordedBrakes(caliper_pressures(rec, measurement, quiet), setup.communication_interval_s,
+        brakes = RecordedBrakes(caliper_pressures(rec, measurement, quiet, pressure_delay_s),
+                                setup.communication_interval_s,
                                 {"recording": str(path)})
     return simulate(maneuver, setup, vehicle=vehicle, record=record, brake_controller=brakes).frame, rec.t0
 
 
-def caliper_pressures(rec, measurement, quiet: tuple) -> dict:
+def caliper_pressures(rec, measurement, quiet: tuple, delay_s: float = 0.0) -> dict:
     """The recorded wheel brake pressures as the calipers had them: each zeroed over the straight
     running before the steer (its transducer's offset is no brake torque) and advanced by its stated
-    anti-alias filter's delay (the low-frequency inverse of the filter), non-negative."""
+    anti-alias filter's delay (the low-frequency inverse of the filter), non-negative; ``delay_s``
+    reads them that much later (the reconstruction's sensitivity, :mod:`.problem`)."""
     out = {}
     for name, (ns, x) in rec.brakes.items():
         t = rec.t0 + ns / 1e9
         x = x - quiet_mean(t, x, quiet) if quiet else x
         spec = measurement.filter_of(name) if measurement is not None else None
-        shift = butterworth_delay_s(*spec) if spec else 0.0
+        shift = (butterworth_delay_s(*spec) if spec else 0.0) - delay_s
         out[name] = (ns - int(round(shift * 1e9)), np.maximum(x, 0.0))
     return out
 
@@ -125,6 +130,8 @@ def replay_on_base(job: ReplayJob) -> dict:
         motion = [c for c in job.channels if c not in SWITCHED_CHANNELS]
         pressures = [c for c in job.channels if c in SWITCHED_CHANNELS]
         out = _logged(_simulated(job, "recorded", without_hydraulics(vehicle), measured), job, motion)
+        if job.pressure_delay_s:
+            return out  # the reconstruction's sensitivity: the motion only
         out.update(_logged(_simulated(job, job.esc, vehicle, measured, pressures), job, pressures))
         return out
     except (TrackreplayError, RuntimeError, ValueError, FloatingPointError):
@@ -141,7 +148,8 @@ def _simulated(job: ReplayJob, esc: str, vehicle, measured, switched: list | Non
     record = tuple(switched) if switched else tuple(dict.fromkeys(job.channels + SENSOR_INPUTS))
     rate = SWITCHED_OUTPUT_RATE_HZ if switched else OUTPUT_RATE_HZ
     frame, t0 = replay_frame(job.path, esc, vehicle, entry_speed_mps=job.entry_speed_mps, record=record,
-                             measurement=job.measurement, quiet=job.quiet, output_rate_hz=rate)
+                             measurement=job.measurement, quiet=job.quiet, output_rate_hz=rate,
+                             pressure_delay_s=job.pressure_delay_s if esc == "recorded" else 0.0)
     if job.measurement is not None:
         frame = seen(frame, job.measurement, measured, road_gravity_of(vehicle))
     return frame, t0
@@ -207,17 +215,23 @@ class Evaluator:
     def __exit__(self, *exc):
         self.close()
 
-    def run(self, vehicles: list, observations: list) -> list[list[dict]]:
-        """``out[i][j]``: vehicle ``i`` replayed on observation ``j`` (channel -> values on its base)."""
+    def run(self, vehicles: list, observations: list,
+            pressure_delays_s: list[float] | None = None) -> list[list[dict]]:
+        """``out[i][j]``: vehicle ``i`` replayed on observation ``j`` (channel -> values on its base).
+
+        ``pressure_delays_s`` (one per observation, ESC runs): the recorded caliper pressures are
+        read that much later, and only the motion is replayed.
+        """
         from plant.vehicle import to_dict
 
+        delays = pressure_delays_s or [0.0] * len(observations)
         jobs = []
         for v in vehicles:
             data = to_dict(v)
-            for ob in observations:
+            for ob, delay in zip(observations, delays):
                 jobs.append(ReplayJob(ob.info.path, ob.info.esc, data, v.base_dir, ob.t0,
                                       tuple(ob.t.tolist()), tuple(ob.values), ob.measurement,
-                                      ob.entry_speed_mps, tuple(ob.quiet), ob.sample_times()))
+                                      ob.entry_speed_mps, tuple(ob.quiet), ob.sample_times(), float(delay)))
         self.count += len(jobs)
         if self._pool is None:
             flat = [replay_on_base(j) for j in jobs]

@@ -1,7 +1,8 @@
 """The least-squares problem shared by screening, fitting and ranking.
 
 The residual of a run set is ``(recording - simulation) / sigma`` (the noise floor,
-widened where an ESC pressure switches: :meth:`Observation.sigma`) on every
+widened where an ESC pressure switches and where an ESC run's motion depends on when, within a
+sample, its recorded pressures switched: :meth:`Observation.sigma`) on every
 comparison-base sample of every compared channel, concatenated in a fixed order (run,
 then channel). Recalibrations (plain misfits: mass, CG height, yaw inertia, friction,
 cornering stiffness) are log factors with a prior of a few percent
@@ -19,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from validation.diagnosis.candidates import Recalibration
-from validation.diagnosis.dataset import Observation
+from validation.diagnosis.dataset import PRESSURE_TIMING_SAMPLES, SWITCHED_CHANNELS, Observation
 
 DIVERGED_SIGMAS = 30.0  # residual of a sample whose replay diverged, in noise floors
 RECAL_LIMIT = 4.0       # recalibration log factors are bounded at this many prior sigmas (and the vehicle's limit)
@@ -86,13 +87,27 @@ class Problem:
     # ------------------------------------------------------------------ nominal and recalibrations
 
     def prepare(self) -> None:
-        """Replay the nominal vehicle on every run (train and holdout)."""
+        """Replay the nominal vehicle on every run (train and holdout), and once more on the ESC
+        runs with their recorded pressures read later, for the pressure reconstruction's sigma."""
         obs = self.train + self.holdout
         out = self.evaluator.run([self.nominal], obs)[0]
         nt = len(self.train)
         self.sims_nominal_train, self.sims_nominal_holdout = out[:nt], out[nt:]
         self.delta_ref = np.zeros(len(self.recals))
         self.sims_reference_train = self.sims_nominal_train
+        self._pressure_reconstruction(obs, out)
+
+    def _pressure_reconstruction(self, obs: list[Observation], sims: list[dict]) -> None:
+        """Set each ESC run's :attr:`Observation.reconstruction`: the nominal motion's change when
+        the recorded pressures are read :data:`PRESSURE_TIMING_SAMPLES` of their sample later."""
+        braked = [(ob, sim) for ob, sim in zip(obs, sims) if ob.info.esc != "off" and ob.pressure_interval_s]
+        if not braked:
+            return
+        delays = [PRESSURE_TIMING_SAMPLES * ob.pressure_interval_s for ob, _ in braked]
+        later = self.evaluator.run([self.nominal], [ob for ob, _ in braked], delays)[0]
+        for (ob, sim), moved in zip(braked, later):
+            ob.reconstruction = {c: np.nan_to_num(moved[c] - sim[c]) for c in moved
+                                 if c in ob.values and c not in SWITCHED_CHANNELS}
 
     def set_reference(self, fit) -> None:
         """Make the recalibration-only ``fit`` the reference: its factors, sims and sensitivities."""

@@ -1,0 +1,64 @@
+"""An ESC run's motion is replayed from its recorded caliper pressures, which place a model ESC's
+1 ms pressure steps only to within the DAQ's 5 ms sample: the diagnosis weights that motion by how
+far it moves when the pressures are read a sample later (measured, not assumed)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plant.vehicle import DEFAULT_VEHICLE, load_vehicle
+from replay.proving_ground import generate_campaign
+from replay.proving_ground.campaigns import diagnosis_runs
+from trackreplay import catalog
+from validation.diagnosis.candidates import recalibrations
+from validation.diagnosis.dataset import ESC_REPLAY, SWITCHED_CHANNELS, RunInfo, observe
+from validation.diagnosis.evaluate import Evaluator
+from validation.diagnosis.locate import noise_floors
+from validation.diagnosis.problem import Problem
+
+ROLL_RATE = catalog.get("roll_rate").name
+CREATED_AT = "2025-01-15T00:00:00Z"
+
+
+@pytest.fixture(scope="module")
+def esc_run(tmp_path_factory):
+    """The diagnosis campaign's 260 deg Sine with Dwell with ESC on, the nominal car (no perturbation),
+    default noise: the replay's only misfit is the pressure log's."""
+    plan = [r for r in diagnosis_runs() if r.esc != "off" and r.amplitude_deg == 260.0]
+    folder = tmp_path_factory.mktemp("esc")
+    generate_campaign("diagnosis", folder, runs=plan, perturb="none", noise="default", seed=11,
+                      workers=1, progress=None, created_at=CREATED_AT)
+    path = next(folder.rglob("*.mcap"))
+    ob = observe(RunInfo(str(path), "train", ESC_REPLAY, "swd", "cw", 260.0, 80.0))
+    floors = noise_floors([ob])
+    nominal = load_vehicle(DEFAULT_VEHICLE)
+    with Evaluator(workers=1) as ev:
+        problem = Problem([ob], [], floors, nominal, ev, recalibrations(nominal))
+        problem.prepare()
+    return ob, floors, problem.sims_nominal_train[0]
+
+
+def test_reconstruction_is_set_on_the_motion_and_below_the_floor_before_the_first_brake_pulse(esc_run):
+    ob, floors, _ = esc_run
+    assert ob.info.esc != "off" and ob.pressure_interval_s == pytest.approx(0.005, rel=0.01)
+    assert set(ob.reconstruction) == {c for c in ob.values if c not in SWITCHED_CHANNELS}
+    first = min(tp[np.argmax(p - p[:50].mean() > 5e5)] for tp, p in (ob.native[c] for c in SWITCHED_CHANNELS))
+    before = ob.t < first - 0.05
+    assert before.sum() > 20
+    for c, moved in ob.reconstruction.items():
+        # no pressure yet, only the transducers' noise (measured: at most 0.2 floors, on a_x)
+        assert np.all(np.abs(moved[before]) < 0.25 * floors[c]), c
+    # After it, a one-sample shift moves the roll rate by several noise floors.
+    assert np.max(np.abs(ob.reconstruction[ROLL_RATE])) > 3 * floors[ROLL_RATE]
+
+
+def test_the_true_car_fits_its_esc_run_to_the_floor_once_the_reconstruction_is_weighted(esc_run):
+    ob, floors, sim = esc_run
+    r = ob.values[ROLL_RATE] - sim[ROLL_RATE]
+    floor_only = float(np.mean((r / floors[ROLL_RATE]) ** 2))
+    weighted = float(np.mean((r / ob.sigma(ROLL_RATE, floors[ROLL_RATE])) ** 2))
+    assert np.all(ob.sigma(ROLL_RATE, floors[ROLL_RATE]) >= floors[ROLL_RATE])
+    # Reduced chi-square of the true car (measured 7.4 on noise floors only, 0.80 weighted).
+    assert floor_only > 5.0
+    assert weighted < 1.5
