@@ -38,6 +38,9 @@ TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
 TRIAL_SCALES = (1.0, 2.0)        # multiples of the step tried per iteration, in one batch (a large residual
                                  # makes Gauss-Newton steps short: the curvature it leaves out is big)
 SHORT_SCALES = (0.25, 0.5)       # ... and, when both overshoot, these
+LONG_SCALES = (4.0, 8.0)         # ... and, when the longest wins, these (a step from the reference's stale
+                                 # recalibration columns falls short all along a valley of correlated
+                                 # parameters: steering compliance against cornering stiffness)
 MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
 RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
 TRUST_LOG = 0.5          # one step's trust region of a log-scaled mechanism variable
@@ -126,6 +129,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
         costs = [float(rt @ rt) for rt, _ in results]
         if min(costs) >= cost:   # overshot: shorter and more damped steps before giving up
             trials += [np.clip(z + f * gn, lo, hi) for f in SHORT_SCALES] + [np.clip(z + _step(J, r, 1.0), lo, hi)]
+        elif int(np.argmin(costs)) == len(costs) - 1:
+            trials += [np.clip(z + _bounded(f * gn, region), lo, hi) for f in LONG_SCALES]
+        if len(trials) > len(results):
             results = model.evaluate(trials)
             costs = [float(rt @ rt) for rt, _ in results]
         best = int(np.argmin(costs))
@@ -136,6 +142,8 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
             break
         drop = cost - costs[best]
         z, (r, sims), cost = trials[best], results[best], costs[best]
+        if best >= len(TRIAL_SCALES) and costs[best] < min(costs[:len(TRIAL_SCALES)]) and drop > 0:
+            reference = None            # a long step won: the reference's columns mislead, take the whole Jacobian
         if drop < RTOL * cost or drop < ATOL_CHI2:
             if reference is not None:
                 reference = None        # converged on the reference's columns: finish with the whole Jacobian
