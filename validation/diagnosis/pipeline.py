@@ -29,6 +29,7 @@ from validation.diagnosis.screen import project, screen
 TOP_FITS = 3              # candidates refitted fully after screening
 MIN_SCREEN_SHARE = 0.02   # ... when they project at least this share of the recalibrated chi-square away
 CLOSE_SHARE = 0.5         # ... and at least this share of the best candidate's projected drop (rivals only)
+SECOND_FITS = 2           # second mechanisms refitted jointly with the first (when the projection scores them alike)
 PROFILE_EVALS = 10        # replays of the training set for a named hypothesis's profile-likelihood intervals
 
 
@@ -139,11 +140,16 @@ def _second(problem: Problem, best: Fit, screens) -> Fit | None:
     names = {c.name for c in best.candidates}
     options = [project(problem, s.candidate, s.direction, r, chi2_a, at=best.delta) for s in screens
                if s.candidate.name not in names]
-    options = [o for o in options if o.gain / s2 - math.log(r.size) > V.SIGNIFICANT_DIC]
+    options = sorted((o for o in options if o.gain / s2 - math.log(r.size) > V.SIGNIFICANT_DIC),
+                     key=lambda o: -o.gain)
     if not options:
         return None
-    b = max(options, key=lambda o: o.gain)
-    return fit(problem, best.candidates + [b.candidate], list(best.values) + list(b.start), delta0=b.delta)
+    # The projection is linear about the first mechanism's optimum; two options it scores alike are
+    # both fitted (it ranks a second mechanism on a residual the pair's joint fit will move).
+    close = [o for o in options[:SECOND_FITS] if o.gain >= CLOSE_SHARE * options[0].gain]
+    fits = [fit(problem, best.candidates + [o.candidate], list(best.values) + list(o.start), delta0=o.delta)
+            for o in close]
+    return min(fits, key=lambda f: f.chi2)
 
 
 def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> Diagnosis:
