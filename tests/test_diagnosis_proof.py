@@ -16,6 +16,7 @@ At the end of the module the pass/fail table per case goes to ``out/proof-diagno
 
 from __future__ import annotations
 
+import subprocess
 import time
 from concurrent.futures import ProcessPoolExecutor
 from datetime import datetime, timezone
@@ -142,11 +143,13 @@ def _record(table, case, effects, run, check):
     except Exception as exc:
         table.append({"case": case, "effects": effects, "verdict": "error", "named": "-", "fitted": "-",
                       "failures": [f"{type(exc).__name__}: {exc}"], "time": "-"})
+        _write_table(table)
         raise
     failures = check(dx)
     table.append({"case": case, "effects": effects, "verdict": dx.verdict,
                   "named": " + ".join(sorted(_named(dx))) or "-", "fitted": _fitted_vs_true(dx, effects),
                   "failures": failures, "time": f"{t_gen:.0f} s + {t_dx:.0f} s"})
+    _write_table(table)  # after every case: a proof stopped part-way keeps what it measured
     assert not failures, (failures, dx.reasons)
 
 
@@ -191,9 +194,9 @@ def test_pairs(pair, pool, tmp_path, table):
 
 def _write_table(rows: list[dict]) -> None:
     """Write the table; rows of cases not run this time are kept from the last table, with their date."""
-    today = f"{datetime.now(timezone.utc):%Y-%m-%d}"
+    today = f"{datetime.now(timezone.utc):%Y-%m-%d} {_commit()}"
     for r in rows:
-        r["date"] = today
+        r.setdefault("date", today)
     merged = {r["case"]: r for r in _previous_rows()}
     merged.update({r["case"]: r for r in rows})
     rows = list(merged.values())
@@ -216,7 +219,20 @@ def _write_table(rows: list[dict]) -> None:
         tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-HEADER = "| case | verdict | named | main parameter: fitted / true | result | time | date |"
+HEADER = "| case | verdict | named | main parameter: fitted / true | result | time | date, commit |"
+
+
+def _commit() -> str:
+    """The checkout's commit (``+`` when the tree has changes): rows of one table may come from different code."""
+    root = REPORT.parents[1]
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "-"
+    return head + ("+" if dirty else "")
 
 
 def _result(row: dict) -> str:
@@ -231,9 +247,10 @@ def _previous_rows() -> list[dict]:
         return []
     rows, keys = [], ("case", "verdict", "named", "fitted", "result", "time", "date")
     lines = REPORT.read_text(encoding="utf-8").splitlines()
-    if HEADER not in lines:
+    header = next((h for h in (HEADER, HEADER.replace("date, commit", "date")) if h in lines), None)
+    if header is None:
         return []
-    for line in lines[lines.index(HEADER) + 2:]:
+    for line in lines[lines.index(header) + 2:]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == len(keys):
             rows.append(dict(zip(keys, cells)))
