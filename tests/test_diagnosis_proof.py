@@ -223,13 +223,14 @@ HEADER = "| case | verdict | named | main parameter: fitted / true | result | ti
 
 
 def _commit() -> str:
-    """The checkout's commit (``+`` when the tree has changes): rows of one table may come from different code."""
+    """The checkout's commit (``+`` when code has changes; documents do not count): rows of one table
+    may come from different code."""
     root = REPORT.parents[1]
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
                               text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":(exclude)*.md"], capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "-"
     return head + ("+" if dirty else "")
