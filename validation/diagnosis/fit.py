@@ -30,7 +30,8 @@ from validation.diagnosis.candidates import Candidate
 from validation.diagnosis.problem import Problem
 
 MAX_ITERATIONS = 10
-BASELINE_ITERATIONS = 4   # a misfit-only fit far above the floor is only the reference; near it, it converges fast
+BASELINE_ITERATIONS = 4   # a misfit-only fit still far above the floor after this many is only the reference ...
+BASELINE_FAR_S2 = 10.0    # ... (reduced chi-square above this); nearer, it goes on: "none" is decided on it
 RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
 ATOL_CHI2 = 2.0
 CI_Z = 1.96              # 95 %
@@ -87,11 +88,12 @@ class Fit:
 
 def baseline(problem: Problem) -> Fit:
     """The recalibration-only hypothesis (fitted nonlinearly like any other)."""
-    return fit(problem, [], [], max_iterations=BASELINE_ITERATIONS)
+    return fit(problem, [], [], far_after=BASELINE_ITERATIONS)
 
 
 def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
-        delta0: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS) -> Fit:
+        delta0: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS,
+        far_after: int | None = None) -> Fit:
     """Fit ``candidates`` jointly with the recalibrations from ``start`` (SI values of all their variables).
 
     Parameters
@@ -99,6 +101,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     delta0 : ndarray, optional
         Starting recalibration log factors (default: the problem's reference, the
         recalibration-only fit when there is one).
+    far_after : int, optional
+        Stop after this many iterations while the reduced chi-square is above
+        :data:`BASELINE_FAR_S2` (a fit only needed as a reference far from the floor).
     """
     candidates, start = _library_order(candidates, start)
     variables = [v for c in candidates for v in c.variables]
@@ -119,7 +124,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     cost = float(r @ r)
     J = None
     reference = _reference_columns(problem, k) if k else None
-    for _ in range(max_iterations):
+    for iteration in range(max_iterations):
+        if far_after is not None and iteration >= far_after and cost / max(r.size - k - nR, 1) > BASELINE_FAR_S2:
+            break
         # The recalibrations' columns are the reference fit's while they serve (they hardly depend
         # on the mechanism): an iteration then costs a replay per mechanism variable, not per variable.
         J = model.jacobian(z, r, steps, hi, only=k if reference is not None else None, rest=reference)
