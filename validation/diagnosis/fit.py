@@ -149,8 +149,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
             break
         drop = cost - costs[best]
         z, (r, sims), cost = trials[best], results[best], costs[best]
-        if best >= len(TRIAL_SCALES) and costs[best] < min(costs[:len(TRIAL_SCALES)]) and drop > 0:
-            reference = None            # a long step won: the reference's columns mislead, take the whole Jacobian
+        if best >= len(TRIAL_SCALES):
+            reference = None            # a step other than 1x/2x won (a long one along a valley, or a short one
+                                        # after an overshoot): the reference's columns mislead, take the whole Jacobian
         if drop < RTOL * cost or drop < ATOL_CHI2:
             if reference is not None:
                 reference = None        # converged on the reference's columns: finish with the whole Jacobian
