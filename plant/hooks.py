@@ -99,6 +99,11 @@ class Mechanism:
     def reset(self, plant) -> None:
         """Return to the initial state."""
 
+    def resistance(self, plant, speed_mps: float) -> float:
+        """Steady longitudinal force against straight running at ``speed_mps``, N (the speed hold
+        starts trimmed against it: a vehicle enters a maneuver after holding its speed for long)."""
+        return 0.0
+
     # -- every plant step ---------------------------------------------------
     def actuators(self, plant) -> None:
         """Actuator dynamics on the commanded inputs."""

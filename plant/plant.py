@@ -47,7 +47,9 @@ Model (see :mod:`plant.model` for the body structure and why)
   constant below 1 ms at low speed, which an explicit force at 1 ms cannot
   follow. The implicit update is exact in steady state and stable at any speed.
 - Coast mode: all four wheels get a PI drive torque that holds the entry speed
-  until ``speed_hold_until_s``, then zero.
+  until ``speed_hold_until_s``, then zero. It starts trimmed: its integral
+  balances the mechanisms' steady resistance (drag, rolling resistance) at
+  the entry speed, as after a long run-in.
 - Blow-up (non-finite or runaway speeds and rates) raises
   :class:`plant.errors.PlantDivergedError` naming the time and the first bad state.
 
@@ -411,7 +413,7 @@ class Plant:
         self._steps = 0
         self.entry_speed = float(entry_speed_mps)
         self.speed_hold_until_s = float(speed_hold_until_s)
-        self._hold_integral = 0.0
+        self._hold_integral = self._trim_integral() if self.speed_hold_until_s > 0.0 else 0.0
         # Tire deflections at the static loads give the wheel-centre heights, hence the body pose.
         h = [self.r0 - self.static_load[i] / self.kz for i in range(4)]
         zf = 0.5 * (h[0] + h[1])
@@ -455,6 +457,16 @@ class Plant:
         self._sense()
         self.update_outputs()
         self._first = False
+
+    def _trim_integral(self) -> float:
+        """The hold's integral state at which its torque balances the mechanisms' steady resistance at the
+        entry speed (without, a run would begin with the integrator winding up: a sag of a few cm/s under
+        400 N of drag, and the recording's quiet-window speed would then not be the entry speed)."""
+        force = sum(m.resistance(self, self.entry_speed) for m in self.mechanisms)
+        if force == 0.0 or self._hold_ki <= 0.0:
+            return 0.0
+        per_wheel = force / sum(1.0 / t.effective_rolling_radius(w) for t, w in zip(self.tires, self.static_load))
+        return min(per_wheel, self._hold_max) / self._hold_ki
 
     def _rack_target(self, swa: float) -> float:
         r = self.rack_per_hand_wheel * swa

@@ -342,6 +342,23 @@ def test_rolling_resistance_coast_down():
     assert -slope == pytest.approx(c * 9.80665 * mass / meff, rel=0.01)
 
 
+def test_speed_hold_starts_trimmed_against_drag_and_rolling_resistance():
+    """A held run begins in trim: the hold's integral balances the steady resistance at the entry speed,
+    so the speed does not sag while the integrator winds up (an untrimmed start sagged 0.03 m/s)."""
+    settings = (("aero_drag.drag_area", 1.35), ("rolling_resistance.coefficient", 0.012))
+    v = S.vehicle_with(settings)
+    res = S.run(v, straight(80.0, 1.5), channels=("speed",), every=10, hold_s=math.inf)
+    v0 = 80.0 / 3.6
+    with S.plant_of(v) as plant:
+        plant.reset(entry_speed_mps=v0, speed_hold_until_s=math.inf)
+        plant.step()
+        r_e = [t.effective_rolling_radius(w) for t, w in zip(plant.tires, plant.static_load)]
+        force = 0.5 * 1.225 * 1.35 * v0 ** 2 + 0.012 * sum(plant.static_load)
+        first_torque = float(plant.drive_torque[0])
+    assert np.max(np.abs(res["speed"] - v0)) < 0.002
+    assert first_torque == pytest.approx(force / sum(1.0 / r for r in r_e), rel=1e-3)  # one step's PI error
+
+
 def _standstill_on_road(settings, duration=5.0):
     chans = tuple(f"tire_force_{a}_{k}" for a in "yz" for k in CORNERS) + (
         "roll_angle", "lateral_acceleration", "vertical_acceleration", "pitch_angle")

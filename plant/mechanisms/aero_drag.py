@@ -77,6 +77,9 @@ class AeroDrag(hooks.Mechanism):
         self._pose = P(pybullet.getBasePositionAndOrientation, body, physicsClientId=cid)
         self._apply = P(pybullet.applyExternalForce, body, -1, physicsClientId=cid)
 
+    def resistance(self, plant, speed_mps: float) -> float:
+        return 0.5 * self.params.air_density * self.params.drag_area * speed_mps * speed_mps
+
     def forces(self, plant) -> None:
         v = self._velocity()[0]
         k = self._k * math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])

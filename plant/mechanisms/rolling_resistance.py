@@ -82,6 +82,9 @@ class RollingResistance(hooks.Mechanism):
         # bound engine call with this plant's client id (as the plant's loop does)
         self._apply = functools.partial(pybullet.applyExternalTorque, plant.body, physicsClientId=plant.client._client)
 
+    def resistance(self, plant, speed_mps: float) -> float:
+        return self.params.coefficient * sum(plant.static_load)
+
     def actuators(self, plant) -> None:
         wt = self._spin_torque
         if wt is None:
