@@ -40,6 +40,10 @@ Named points, in loop order (see :meth:`plant.plant.Plant.step`)
 ``outputs(plant, outputs)``  [every output update]
     Sensor models: rewrite values of the ``outputs`` dict in place.
 
+Not a point but asked once per reset: ``resistance(plant, speed_mps)``, the
+steady force (N) against straight running, which the speed hold starts
+trimmed against (aero drag, rolling resistance).
+
 Indices ``i`` run over :data:`trackreplay.catalog.CORNERS` (fl, fr, rl, rr).
 All per-corner buffers are preallocated Python lists of floats; a mechanism
 writes into them and allocates nothing per step.
