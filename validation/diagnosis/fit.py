@@ -10,8 +10,10 @@ mispredicts a near-limit run by many noise floors, and the mechanism then soaks 
 
 Every evaluation replays every training run; the Jacobian's columns and the trial
 steps of one iteration each go to the evaluator in one batch, so they run in parallel.
-The search stops after :data:`MAX_ITERATIONS` iterations or when the
-chi-square falls by less than :data:`RTOL` (or :data:`ATOL_CHI2`) in one.
+The search stops when the chi-square falls by less than :data:`RTOL` (or
+:data:`ATOL_CHI2`) in one iteration, or after :data:`MAX_ITERATIONS` unless it is still
+falling fast above the floor (then up to :data:`EXTRA_ITERATIONS` more: a large effect
+fitted from a baseline that had pushed a misfit to its limit walks a long valley back).
 
 Confidence intervals here are the Gauss-Newton (linearised) ones from the final
 Jacobian, with the recalibrations' directions projected out and the residual variance
@@ -28,8 +30,12 @@ import numpy as np
 
 from validation.diagnosis.candidates import Candidate
 from validation.diagnosis.problem import Problem
+from validation.diagnosis.verdict import EXPLAINED_S2
 
 MAX_ITERATIONS = 10
+EXTRA_ITERATIONS = 10     # ... and up to this many more while the fit is still falling fast (the last step took
+STILL_FALLING = 0.05      # more than this share of the chi-square) between the verdict's "explained" line and
+EXTEND_BELOW_S2 = 100.0   # this reduced chi-square (farther, the hypothesis is wrong, not unfinished)
 BASELINE_ITERATIONS = 4   # a misfit-only fit still far above the floor after this many is only the reference ...
 BASELINE_FAR_S2 = 10.0    # ... (reduced chi-square above this); nearer, it goes on: "none" is decided on it
 RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
@@ -124,8 +130,12 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     cost = float(r @ r)
     J = None
     reference = _reference_columns(problem, k) if k else None
-    for iteration in range(max_iterations):
-        if far_after is not None and iteration >= far_after and cost / max(r.size - k - nR, 1) > BASELINE_FAR_S2:
+    falling = math.inf   # share of the chi-square the last accepted step took
+    for iteration in range(max_iterations + EXTRA_ITERATIONS):
+        s2 = cost / max(r.size - k - nR, 1)
+        if far_after is not None and iteration >= far_after and s2 > BASELINE_FAR_S2:
+            break
+        if iteration >= max_iterations and not (falling > STILL_FALLING and EXPLAINED_S2 < s2 < EXTEND_BELOW_S2):
             break
         # The recalibrations' columns are the reference fit's while they serve (they hardly depend
         # on the mechanism): an iteration then costs a replay per mechanism variable, not per variable.
@@ -148,6 +158,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
                 continue
             break
         drop = cost - costs[best]
+        falling = drop / cost
         z, (r, sims), cost = trials[best], results[best], costs[best]
         if best >= len(TRIAL_SCALES):
             reference = None            # a step other than 1x/2x won (a long one along a valley, or a short one
