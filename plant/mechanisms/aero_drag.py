@@ -78,7 +78,7 @@ class AeroDrag(hooks.Mechanism):
         self._apply = P(pybullet.applyExternalForce, body, -1, physicsClientId=cid)
 
     def resistance(self, plant, speed_mps: float) -> float:
-        return 0.5 * self.params.air_density * self.params.drag_area * speed_mps * speed_mps
+        return self._k * speed_mps * speed_mps  # _k is set by attach(), which runs before any reset
 
     def forces(self, plant) -> None:
         v = self._velocity()[0]
