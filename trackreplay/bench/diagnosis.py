@@ -9,18 +9,28 @@ not put in, per diagnosis). To stay affordable the recovery table uses the campa
 runs without ESC (:data:`RECOVERY_RUNS`: none of these mechanisms needs braking). It also
 times the diagnosis of the full 12-run campaign on this machine's 2 cores (target: 3 min).
 The table is printed (markdown) for the README.
+
+The whole table takes hours here (a 9-run diagnosis is about 5 min), so it resumes: each
+cell's result goes to :data:`RESULTS` as soon as it is done, keyed by the git trees of the
+code and data it ran on (:func:`code_identity`), and a later run reuses a cell only when
+those are unchanged and committed (the printed row says when it was measured).
 """
 
 from __future__ import annotations
 
+import datetime
+import hashlib
+import json
 import math
 import statistics
+import subprocess
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from trackreplay.bench import Comparison, benchmark
+from trackreplay.errors import atomic_output
 
 #: mechanism -> (main parameter, value put in). Four mechanisms (32 diagnoses of 9 runs, about
 #: 50 min on 2 cores); the other eight are covered case by case by ``make proof``.
@@ -36,6 +46,9 @@ TIMING_SEED = 31
 TIMING_EFFECT = "body_mount_compliance.roll_stiffness=2.5e5"
 WORKERS = 2
 CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "out" / "bench-diagnosis.json"
+CODE_DIRS = ("plant", "esc", "ces", "replay", "validation", "datasets", "trackreplay", "pyproject.toml")
 
 
 def recovery_runs():
@@ -69,28 +82,102 @@ def one_cell(name, key, truth, noise, seeds, pool, workdir) -> dict:
         false += len({c.name for h in dx.hypotheses if h.significant for c in h.fit.candidates} - {name})
     return {"mechanism": name, "noise": noise, "top1": hits / len(seeds),
             "median_error": statistics.median(errors) if errors else math.nan,
-            "false_discovery": false / len(seeds), "seeds": len(seeds)}
+            "false_discovery": false / len(seeds), "seeds": list(seeds)}
 
 
-def recovery_table(mechanisms, noise_levels, seeds, pool, workdir) -> list[dict]:
-    """The table's rows; each printed as soon as its cell is done (a long run shows its progress)."""
+def recovery_table(mechanisms, noise_levels, seeds, pool, workdir, store=None) -> list[dict]:
+    """The table's rows; each printed as soon as its cell is done (a long run shows its progress).
+    With ``store`` (:class:`CellStore`), cells measured on the same code are reused and new ones saved."""
     print(HEADER, flush=True)
     rows = []
     for name, (key, truth) in mechanisms.items():
         for noise in noise_levels:
-            rows.append(one_cell(name, key, truth, noise, seeds, pool, workdir))
+            cell = {"mechanism": name, "key": key, "truth": truth, "noise": noise, "seeds": list(seeds)}
+            row = store.get(cell) if store is not None else None
+            if row is None:
+                row = one_cell(name, key, truth, noise, seeds, pool, workdir)
+                if store is not None:
+                    row = store.put(cell, row)
+            rows.append(row)
             print(_row(rows[-1]), flush=True)
     return rows
 
 
-HEADER = ("| mechanism | noise | seeds | top-1 | median param. error | false discoveries/run |\n"
-          "|---|---|---|---|---|---|")
+def code_identity(root: Path = ROOT) -> str | None:
+    """The git trees of :data:`CODE_DIRS` at HEAD, hashed; None when git is missing or any of them has
+    uncommitted changes (then nothing is reused or stored: a result must name the code it came from)."""
+    try:
+        git = ["git", "-C", str(root)]
+        dirty = subprocess.run(git + ["status", "--porcelain", "--", *CODE_DIRS], capture_output=True,
+                               text=True, check=True).stdout.strip()
+        trees = subprocess.run(git + ["rev-parse", *[f"HEAD:{d}" for d in CODE_DIRS]], capture_output=True,
+                               text=True, check=True).stdout.split()
+        head = subprocess.run(git + ["rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    if dirty or len(trees) != len(CODE_DIRS):
+        return None
+    return hashlib.sha1(" ".join(trees).encode()).hexdigest()[:12] + " " + head
+
+
+class CellStore:
+    """Finished cells in :data:`RESULTS` (JSON), reused while the code they ran on is unchanged."""
+
+    def __init__(self, path: Path = RESULTS, identity: str | None = None):
+        self.path = path
+        self.identity = identity
+        self.code = identity.split()[0] if identity else None
+        self.cells = self._read()
+
+    def _read(self) -> list[dict]:
+        if not self.path.exists():
+            return []
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+            need = ("mechanism", "key", "truth", "noise", "seeds", "top1", "median_error", "false_discovery", "code")
+            return [c for c in data["cells"] if isinstance(c, dict) and all(k in c for k in need)]
+        except (ValueError, KeyError, TypeError):
+            print(f"{self.path}: not a diagnosis bench result file; starting afresh (it will be rewritten)")
+            return []
+
+    @staticmethod
+    def _same(a: dict, b: dict) -> bool:
+        return all(a.get(k) == b.get(k) for k in ("mechanism", "key", "truth", "noise", "seeds"))
+
+    def get(self, cell: dict) -> dict | None:
+        if self.code is None:
+            return None
+        for c in self.cells:
+            if self._same(c, cell) and c.get("code") == self.code:
+                return {**c, "median_error": math.nan if c["median_error"] is None else c["median_error"]}
+        return None
+
+    def put(self, cell: dict, row: dict) -> dict:
+        row = {**cell, **row, "code": self.code, "commit": self.identity.split()[1] if self.identity else "-",
+               "date": datetime.date.today().isoformat()}
+        if self.code is None:
+            return row
+        self.cells = [c for c in self.cells if not self._same(c, cell)] + [row]
+        stored = [{**c, "median_error": None if _nan(c["median_error"]) else c["median_error"]} for c in self.cells]
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_output(self.path) as tmp:
+            tmp.write_text(json.dumps({"cells": stored}, indent=1) + "\n", encoding="utf-8")
+        return row
+
+
+def _nan(x) -> bool:
+    return x is None or (isinstance(x, float) and math.isnan(x))
+
+
+HEADER = ("| mechanism | noise | seeds | top-1 | median param. error | false discoveries/run | measured |\n"
+          "|---|---|---|---|---|---|---|")
 
 
 def _row(r) -> str:
     err = "-" if math.isnan(r["median_error"]) else f"{100 * r['median_error']:.1f} %"
-    return (f"| {r['mechanism']} | {r['noise']} | {r['seeds']} | {100 * r['top1']:.0f} % | {err} | "
-            f"{r['false_discovery']:.2f} |")
+    return (f"| {r['mechanism']} | {r['noise']} | {len(r['seeds'])} | {100 * r['top1']:.0f} % | {err} | "
+            f"{r['false_discovery']:.2f} | {r.get('date', '-')} {r.get('commit', '')} |")
 
 
 
@@ -114,7 +201,10 @@ def run(quick: bool) -> list[Comparison]:
           f"(of 12), --perturb default, noise {', '.join(levels)} the default, seeds {', '.join(map(str, seeds))}"
           + (" (quick: one cell, no 12-run timing)" if quick else ""), flush=True)
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(WORKERS) as pool:
-        rows = recovery_table(mechs, levels, seeds, pool, tmp)
+        store = None if quick else CellStore(identity=code_identity())
+        if store is not None and store.code is None:
+            print("(uncommitted code changes or no git: no cell is reused or stored)", flush=True)
+        rows = recovery_table(mechs, levels, seeds, pool, tmp, store)
         twelve = math.nan if quick else time_full_campaign(pool, tmp)
     if not quick:
         print(f"time to diagnose the 12-run diagnosis campaign on {WORKERS} cores: {twelve:.0f} s (target <= 180 s)")
