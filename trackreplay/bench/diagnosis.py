@@ -30,7 +30,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from trackreplay.bench import Comparison, benchmark
-from trackreplay.errors import atomic_output
+from trackreplay.errors import TrackreplayError, atomic_output
 
 #: mechanism -> (main parameter, value put in). Four mechanisms (32 diagnoses of 9 runs, about
 #: 50 min on 2 cores); the other eight are covered case by case by ``make proof``.
@@ -131,15 +131,21 @@ class CellStore:
         self.cells = self._read()
 
     def _read(self) -> list[dict]:
+        """The stored cells; a file that is not this store's is an error (never overwritten unasked)."""
         if not self.path.exists():
             return []
+        need = ("mechanism", "key", "truth", "noise", "seeds", "top1", "median_error", "false_discovery", "code")
         try:
-            data = json.loads(self.path.read_text(encoding="utf-8"))
-            need = ("mechanism", "key", "truth", "noise", "seeds", "top1", "median_error", "false_discovery", "code")
-            return [c for c in data["cells"] if isinstance(c, dict) and all(k in c for k in need)]
-        except (ValueError, KeyError, TypeError):
-            print(f"{self.path}: not a diagnosis bench result file; starting afresh (it will be rewritten)")
-            return []
+            cells = json.loads(self.path.read_text(encoding="utf-8"))["cells"]
+            bad = next((i for i, c in enumerate(cells) if not (isinstance(c, dict) and all(k in c for k in need))),
+                       None)
+        except (ValueError, KeyError, TypeError) as e:
+            raise TrackreplayError(f"{self.path}: not a diagnosis bench result file ({e}); "
+                                   "remove it to start the table afresh") from None
+        if bad is not None:
+            raise TrackreplayError(f"{self.path}: cell {bad} lacks one of {', '.join(need)}; "
+                                   "remove the file to start the table afresh")
+        return cells
 
     @staticmethod
     def _same(a: dict, b: dict) -> bool:
@@ -197,13 +203,13 @@ def run(quick: bool) -> list[Comparison]:
     mechs = dict(list(MECHANISMS.items())[:1]) if quick else MECHANISMS
     levels = ("x1",) if quick else NOISE_LEVELS
     seeds = SEEDS[:1] if quick else SEEDS
+    store = None if quick else CellStore(identity=code_identity())   # a bad store fails before any work
     print(f"diagnosis recovery: proving-ground diagnosis campaign, the {len(recovery_runs())} runs without ESC "
           f"(of 12), --perturb default, noise {', '.join(levels)} the default, seeds {', '.join(map(str, seeds))}"
           + (" (quick: one cell, no 12-run timing)" if quick else ""), flush=True)
+    if store is not None and store.code is None:
+        print("(uncommitted code changes or no git: no cell is reused or stored)", flush=True)
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(WORKERS) as pool:
-        store = None if quick else CellStore(identity=code_identity())
-        if store is not None and store.code is None:
-            print("(uncommitted code changes or no git: no cell is reused or stored)", flush=True)
         rows = recovery_table(mechs, levels, seeds, pool, tmp, store)
         twelve = math.nan if quick else time_full_campaign(pool, tmp)
     if not quick:
