@@ -10,7 +10,7 @@ runs without ESC (:data:`RECOVERY_RUNS`: none of these mechanisms needs braking)
 times the diagnosis of the full 12-run campaign on this machine's 2 cores (target: 3 min).
 The table is printed (markdown) for the README.
 
-The whole table takes hours here (a 9-run diagnosis is about 5 min), so it resumes: each
+The whole table takes about an hour here (32 diagnoses of 9 runs, 1.5-5 min each), so it resumes: each
 cell's result goes to :data:`RESULTS` as soon as it is done, keyed by the git trees of the
 code and data it ran on (:func:`code_identity`), and a later run reuses a cell only when
 those are unchanged and committed (the printed row says when it was measured).
