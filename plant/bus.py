@@ -138,11 +138,13 @@ class Bus:
         self._wiring_dynamic = tuple(w for w in wiring if not getattr(w[0], "constant", False))
         self.writers = MappingProxyType(dict(writer))
         # Outputs beyond the basic motion set are refreshed every exchange only if a
-        # controller reads one (or a sensor mechanism runs on the outputs); otherwise
-        # whenever ``outputs`` is read.
+        # controller reads one (or a mechanism filters the outputs: its history must be
+        # complete); otherwise whenever ``outputs`` is read. A hook on the present state
+        # gives the same values either way.
         from plant.plant import BASIC_OUTPUT_NAMES
         basic = set(BASIC_OUTPUT_NAMES)
-        self._full_every_exchange = bool(getattr(plant, "_points", {}).get("outputs")) or any(
+        self._full_every_exchange = any(
+            m.outputs_keep_history for m in getattr(plant, "mechanisms", ())) or any(
             sig not in basic for ctrl in self.controllers for sig in ctrl.input_names)
         self._fresh = True
 

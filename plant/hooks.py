@@ -81,6 +81,11 @@ class Mechanism:
     signature : Mapping
         Which channels it mainly affects, and in which band or regime (data,
         used by the diagnosis).
+    outputs_keep_history : bool
+        Its ``outputs`` carries state from one update to the next (a filter): the
+        bus then refreshes every output at every exchange, so that the history it
+        sees is complete. A hook that depends only on the present state leaves it
+        ``False``, and outputs no controller reads are computed only when read.
 
     Subclasses override only the points they use; the others cost nothing.
     """
@@ -89,6 +94,7 @@ class Mechanism:
     kind: ClassVar[str] = "physics"
     Params: ClassVar[type] = type(None)
     signature: ClassVar[Mapping[str, Any]] = {}
+    outputs_keep_history: ClassVar[bool] = False
 
     def __init__(self, params: Any):
         self.params = params

@@ -208,3 +208,47 @@ def test_listing_the_library_starts_no_physics_engine():
             "from trackreplay.commands.mechanisms import entries; entries(); "
             "sys.exit('pybullet' in sys.modules)" % S.VEHICLE)
     assert subprocess.run([sys.executable, "-c", code], capture_output=True).returncode == 0
+
+
+PURE_OUTPUT_SETTINGS = {
+    "body_mount_compliance": (("body_mount_compliance.roll_stiffness", 2.5e5),),
+    "tire_relaxation": (("tire_relaxation.lateral_length", 0.95),),
+    "accelerometer_gravity": (("accelerometer_gravity.gravity_scale", 1.0),),
+    "sensor_offset": (("sensor_offset.offset_x", -0.8), ("sensor_offset.offset_z", 0.3)),
+}
+
+
+def _watched(vehicle, *, full_every_exchange: bool | None, seconds: float = 3.0, every: int = 5):
+    """The WATCH channels over the first ``seconds`` of the SWD, outputs read every ``every`` steps."""
+    with S.plant_of(vehicle) as plant:
+        bus = S.Bus(plant, [S.Driver(S.SWD), S.ConstantInputs.no_brakes()])
+        if full_every_exchange is not None:
+            bus._full_every_exchange = full_every_exchange  # what the bus would do for a filtering hook
+        bus.reset(entry_speed_mps=S.SWD.entry_speed_kmh / 3.6, speed_hold_until_s=S.SWD.speed_hold_until_s)
+        rows = []
+        for k in range(1, int(round(seconds / bus.communication_interval_s)) + 1):
+            bus.step()
+            if k % every == 0:
+                out = bus.outputs
+                rows.append([out[c] for c in S.WATCH])
+        return bus._full_every_exchange, np.asarray(rows)
+
+
+@pytest.mark.parametrize("name", sorted(PURE_OUTPUT_SETTINGS))
+def test_outputs_of_present_state_hooks_are_computed_only_when_read(name):
+    """A hook on the present state (every one but the lag) leaves the unread outputs to be computed
+    when read, and the outputs are bit for bit those of a refresh at every exchange."""
+    cls = hooks.registry()[name]
+    assert not cls.outputs_keep_history and cls.outputs is not hooks.Mechanism.outputs
+    vehicle = S.vehicle_with(PURE_OUTPUT_SETTINGS[name])
+    full, lazy = _watched(vehicle, full_every_exchange=None)
+    assert full is False
+    _, every = _watched(vehicle, full_every_exchange=True)
+    assert lazy.shape == every.shape and np.array_equal(lazy, every)
+
+
+def test_a_filtering_hook_sees_every_exchange():
+    """The lag's delay line advances at every update: with it the bus refreshes every output each exchange."""
+    assert hooks.registry()["sensor_lag"].outputs_keep_history
+    full, _ = _watched(S.vehicle_with((("sensor_lag.delay", 0.01),)), full_every_exchange=None, seconds=0.01)
+    assert full is True

@@ -57,6 +57,7 @@ class SensorLag(hooks.Mechanism):
 
     name = "sensor_lag"
     kind = "measurement"
+    outputs_keep_history = True   # the delay line and the lag's state advance at every update
     stage = 30
     Params = SensorLagParams
     signature = {
