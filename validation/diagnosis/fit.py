@@ -15,6 +15,15 @@ The search stops when the chi-square falls by less than :data:`RTOL` (or
 falling fast above the floor (then up to :data:`EXTRA_ITERATIONS` more: a large effect
 fitted from a baseline that had pushed a misfit to its limit walks a long valley back).
 
+The step is taken on a Jacobian whose switched rows (the samples of an ESC run's modelled
+pressures) are left out of every column that has motion content (:func:`_step_jacobian`):
+a parameter moves a pressure switch by whole 1 ms controller steps, so a forward difference
+there is mostly the jump of a switch, not a slope (on the 12-run bench campaign the
+recalibrations' columns from steps of 0.5 % and 1 % agree to a cosine of 0.70-0.88 in those
+rows and 0.98-0.9997 in the motion's, which carry half or less of the norm). Left in, that
+jump inflates ``J'J`` and shortens every step: the fit crawled (the 4x and 8x steps won) and
+stopped short. The chi-square that accepts a step keeps every row.
+
 Confidence intervals here are the Gauss-Newton (linearised) ones from the final
 Jacobian, with the recalibrations' directions projected out and the residual variance
 scaled to the fit's reduced chi-square; :mod:`.profile` replaces them with profile-
@@ -51,6 +60,8 @@ LONG_SCALES = (4.0, 8.0)         # ... and, when the longest wins, these (a step
 MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
 RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
 TRUST_LOG = 0.5          # one step's trust region of a log-scaled mechanism variable
+MOTION_SHARE = 0.01      # a Jacobian column with more than this share of its square norm in the motion's rows
+                         # is stepped on those rows alone (see the module docstring)
 
 
 @dataclass
@@ -140,12 +151,13 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
         # The recalibrations' columns are the reference fit's while they serve (they hardly depend
         # on the mechanism): an iteration then costs a replay per mechanism variable, not per variable.
         J = model.jacobian(z, r, steps, hi, only=k if reference is not None else None, rest=reference)
-        gn = _bounded(_step(J, r, TRIAL_DAMPING), region)
+        J_step = _step_jacobian(J, model.smooth_rows)
+        gn = _bounded(_step(J_step, r, TRIAL_DAMPING), region)
         trials = [np.clip(z + f * gn, lo, hi) for f in TRIAL_SCALES]
         results = model.evaluate(trials)
         costs = [float(rt @ rt) for rt, _ in results]
         if min(costs) >= cost:   # overshot: shorter and more damped steps before giving up
-            trials += [np.clip(z + f * gn, lo, hi) for f in SHORT_SCALES] + [np.clip(z + _step(J, r, 1.0), lo, hi)]
+            trials += [np.clip(z + f * gn, lo, hi) for f in SHORT_SCALES] + [np.clip(z + _step(J_step, r, 1.0), lo, hi)]
         elif int(np.argmin(costs)) == len(costs) - 1:
             trials += [np.clip(z + _bounded(f * gn, region), lo, hi) for f in LONG_SCALES]
         if len(trials) > len(results):
@@ -183,6 +195,8 @@ class _Model:
         self.k = len(variables)
         self.count = 0
         self._cache: dict = {}
+        # the switched samples' rows, and the prior rows (smooth)
+        self.smooth_rows = np.concatenate([~problem.switched_rows(problem.train), np.ones(len(problem.recals), bool)])
 
     def vehicle(self, z):
         p, v, i = self.problem, self.problem.nominal, 0
@@ -229,6 +243,20 @@ def _reference_columns(problem: Problem, k: int) -> np.ndarray | None:
         return None
     nR = problem.J_R.shape[1]
     return np.vstack([-problem.J_R, np.diag(1.0 / problem.recal_sigma)])
+
+
+def _step_jacobian(J: np.ndarray, smooth: np.ndarray) -> np.ndarray:
+    """``J`` with the rows not ``smooth`` zeroed in each column that has motion content (more than
+    :data:`MOTION_SHARE` of its square norm in the smooth rows); a column without (brake hydraulics:
+    the pressures alone) keeps them."""
+    motion = np.einsum("ij,ij->j", J[smooth], J[smooth])
+    total = np.einsum("ij,ij->j", J, J)
+    cut = motion > MOTION_SHARE * total
+    if not cut.any():
+        return J
+    out = J.copy()
+    out[np.ix_(~smooth, cut)] = 0.0
+    return out
 
 
 def _bounded(dz: np.ndarray, region: np.ndarray) -> np.ndarray:

@@ -69,6 +69,16 @@ class Problem:
                     parts.append(np.nan_to_num(sim[c] / ob.sigma(c, self.floors[c]), nan=0.0))
         return np.concatenate(parts)
 
+    def switched_rows(self, observations: list[Observation]) -> np.ndarray:
+        """Boolean mask over the concatenated vector: the samples of switched channels (ESC pressures)."""
+        masks = self.channel_slices(observations)
+        n = next(iter(masks.values())).size if masks else 0
+        out = np.zeros(n, dtype=bool)
+        for c in SWITCHED_CHANNELS:
+            if c in masks:
+                out |= masks[c]
+        return out
+
     def channel_slices(self, observations: list[Observation]) -> dict[str, np.ndarray]:
         """Channel -> boolean mask over the concatenated vector."""
         masks, n = [], 0
