@@ -249,6 +249,8 @@ def _step_jacobian(J: np.ndarray, smooth: np.ndarray) -> np.ndarray:
     """``J`` with the rows not ``smooth`` zeroed in each column that has motion content (more than
     :data:`MOTION_SHARE` of its square norm in the smooth rows); a column without (brake hydraulics:
     the pressures alone) keeps them."""
+    if smooth.all():
+        return J
     motion = np.einsum("ij,ij->j", J[smooth], J[smooth])
     total = np.einsum("ij,ij->j", J, J)
     cut = motion > MOTION_SHARE * total
