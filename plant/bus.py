@@ -146,6 +146,8 @@ class Bus:
         self._full_every_exchange = any(
             m.outputs_keep_history for m in getattr(plant, "mechanisms", ())) or any(
             sig not in basic for ctrl in self.controllers for sig in ctrl.input_names)
+        # With no controller reading an output (a replay driven open loop), none is computed until read.
+        self._basic_every_exchange = any(ctrl.input_names for ctrl, _ in self._wiring_dynamic)
         self._fresh = True
 
     @staticmethod
@@ -177,7 +179,8 @@ class Bus:
         for _ in range(self.steps_per_interval):
             plant.step()
         full = self._full_every_exchange
-        plant.update_outputs(full)
+        if full or self._basic_every_exchange:
+            plant.update_outputs(full)
         self._fresh = full
         self._exchanges += 1
         self.time_s = self._exchanges * self.communication_interval_s

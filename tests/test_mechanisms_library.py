@@ -211,6 +211,7 @@ def test_listing_the_library_starts_no_physics_engine():
 
 
 PURE_OUTPUT_SETTINGS = {
+    "none": (),
     "body_mount_compliance": (("body_mount_compliance.roll_stiffness", 2.5e5),),
     "tire_relaxation": (("tire_relaxation.lateral_length", 0.95),),
     "accelerometer_gravity": (("accelerometer_gravity.gravity_scale", 1.0),),
@@ -222,6 +223,7 @@ def _watched(vehicle, *, full_every_exchange: bool | None, seconds: float = 3.0,
     """The WATCH channels over the first ``seconds`` of the SWD, outputs read every ``every`` steps."""
     with S.plant_of(vehicle) as plant:
         bus = S.Bus(plant, [S.Driver(S.SWD), S.ConstantInputs.no_brakes()])
+        assert not bus._basic_every_exchange
         if full_every_exchange is not None:
             bus._full_every_exchange = full_every_exchange  # what the bus would do for a filtering hook
         bus.reset(entry_speed_mps=S.SWD.entry_speed_kmh / 3.6, speed_hold_until_s=S.SWD.speed_hold_until_s)
@@ -236,13 +238,14 @@ def _watched(vehicle, *, full_every_exchange: bool | None, seconds: float = 3.0,
 
 @pytest.mark.parametrize("name", sorted(PURE_OUTPUT_SETTINGS))
 def test_outputs_of_present_state_hooks_are_computed_only_when_read(name):
-    """A hook on the present state (every one but the lag) leaves the unread outputs to be computed
-    when read, and the outputs are bit for bit those of a refresh at every exchange."""
-    cls = hooks.registry()[name]
-    assert not cls.outputs_keep_history and cls.outputs is not hooks.Mechanism.outputs
+    """With no controller reading an output and only hooks on the present state (every one but the
+    lag), the outputs are computed only when read, bit for bit those of a refresh at every exchange."""
+    if name != "none":
+        cls = hooks.registry()[name]
+        assert not cls.outputs_keep_history and cls.outputs is not hooks.Mechanism.outputs
     vehicle = S.vehicle_with(PURE_OUTPUT_SETTINGS[name])
     full, lazy = _watched(vehicle, full_every_exchange=None)
-    assert full is False
+    assert full is False  # and the open-loop driver reads nothing: no output is computed until read
     _, every = _watched(vehicle, full_every_exchange=True)
     assert lazy.shape == every.shape and np.array_equal(lazy, every)
 
