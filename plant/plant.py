@@ -139,7 +139,7 @@ CORNER_STEMS = ("road_wheel_angle", "brake_pressure", "damper_displacement", "da
                 "tire_force_x", "tire_force_y", "tire_force_z", "aligning_moment", "wheel_load_change")
 CORNER_OUTPUTS = tuple(_names(stem) for stem in CORNER_STEMS)
 CORNER_OUTPUT_NAMES = tuple(n for group in CORNER_OUTPUTS for n in group)
-#: Outputs refreshed on every exchange even when the bus skips the rest (see Plant.update_outputs).
+#: Outputs refreshed on every exchange when controllers read only these (see Plant.update_outputs).
 BASIC_OUTPUT_NAMES = MOTION_OUTPUTS[:21]
 OUTPUT_NAMES = MOTION_OUTPUTS + CORNER_OUTPUT_NAMES
 
@@ -596,8 +596,9 @@ class Plant:
         ----------
         full : bool
             All outputs. ``False`` updates only :data:`BASIC_OUTPUT_NAMES` (vehicle
-            motion and steering); the bus does that on exchanges where no
-            controller reads anything else, and completes the update whenever
+            motion and steering); the bus does that on exchanges where the
+            controllers read nothing else (and updates nothing when they read
+            no output at all), and completes the update whenever
             ``bus.outputs`` is read.
         """
         o = self.outputs
