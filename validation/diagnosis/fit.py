@@ -19,9 +19,9 @@ The step is taken on a Jacobian whose switched rows (the samples of an ESC run's
 pressures) are left out of every column that has motion content (:func:`_step_jacobian`):
 a parameter moves a pressure switch by whole 1 ms controller steps, so a forward difference
 there is mostly the jump of a switch, not a slope (on the 12-run bench campaign the
-recalibrations' columns from steps of 0.5 % and 1 % agree to a cosine of 0.70-0.88 in those
-rows and 0.98-0.9997 in the motion's; those rows hold 51-61 % of the square norm of four of
-the five columns, 9 % of the cornering stiffness's). Left in, that
+recalibrations' columns from steps of 0.5 %, 1 % and 2 % agree to a cosine of only 0.70-0.97
+for four of the five, their motion rows alone to 0.98-0.9997; nearly all of the difference is
+in the pressure rows, which hold 51-61 % of those four columns' square norm). Left in, that
 jump inflates ``J'J`` and shortens every step: the fit crawled (the 4x and 8x steps won) and
 stopped short. The chi-square that accepts a step keeps every row.
 
