@@ -62,3 +62,32 @@ def test_the_true_car_fits_its_esc_run_to_the_floor_once_the_reconstruction_is_w
     # Reduced chi-square of the true car (measured 7.4 on noise floors only, 0.80 weighted).
     assert floor_only > 5.0
     assert weighted < 1.5
+
+
+def test_a_motion_column_completed_by_its_pressure_replay_is_the_whole_forward_difference(esc_run):
+    """The fit's Jacobian columns replay an ESC run's motion alone (the step leaves the pressure rows
+    of such a column out); the final Jacobian's are completed by the modelled pressures' replay at
+    the same points, and equal, to the bit, the forward difference of whole replays."""
+    import math
+
+    from validation.diagnosis.fit import RECAL_FD_STEP, _Model
+
+    ob, floors, _ = esc_run
+    nominal = load_vehicle(DEFAULT_VEHICLE)
+    cg = [rc for rc in recalibrations(nominal) if rc.name == "cg_height"]
+    with Evaluator(workers=1) as ev:
+        problem = Problem([ob], [], floors, nominal, ev, cg)
+        model = _Model(problem, [], [])
+        z, h = np.zeros(1), np.array([math.log1p(RECAL_FD_STEP)])
+        r, _ = model.evaluate([z])[0]
+        before = ev.count
+        motion = model.jacobian(z, r, h, np.ones(1))
+        completed = model.completed(motion)
+        assert ev.count - before == 2            # a motion replay, then a pressure replay
+        whole = (model.evaluate([z + h])[0][0] - r) / h[0]
+    pressures = np.append(problem.switched_rows([ob]), False)   # the prior row is smooth
+    assert pressures.sum() > 100
+    assert not motion[pressures].any()
+    assert np.abs(whole[pressures]).max() > 1.0   # a 1 % higher CG moves the modelled pressures
+    assert np.array_equal(completed[:, 0], whole)
+    assert np.array_equal(motion[~pressures], completed[~pressures])

@@ -43,6 +43,12 @@ SENSOR_INPUTS = tuple(catalog.get(n).name for n in (
     "roll_rate", "pitch_rate", "yaw_rate", "roll_acceleration", "pitch_acceleration", "yaw_acceleration",
     "roll_angle", "pitch_angle", "heading", "speed", "lateral_velocity", "vertical_velocity",
     "longitudinal_acceleration", "lateral_acceleration", "vertical_acceleration", "sideslip_angle"))
+#: Mechanisms an ESC run's replayed motion leaves out (its recorded caliper pressures have been through
+#: the real ones): their parameters move the modelled pressures alone.
+PRESSURE_PATH_MECHANISMS = ("brake_hydraulics",)
+#: What a job replays of an ESC run: both, the motion alone (from the recorded pressures) or the
+#: modelled pressures alone. An ESC-off run is replayed whole for "motion".
+PARTS = ("all", "motion", "pressures")
 
 
 @dataclass(frozen=True)
@@ -61,6 +67,7 @@ class ReplayJob:
     quiet: tuple = ()
     sample_times: dict | None = None     # channel -> the recording's own sample times (s) over the base
     pressure_delay_s: float = 0.0        # the recorded caliper pressures read this much later (motion only)
+    part: str = "all"                    # one of PARTS
 
 
 def replay_frame(path: str, esc: str, vehicle, vehicle_file: str = DEFAULT_VEHICLE,
@@ -116,31 +123,42 @@ def caliper_pressures(rec, measurement, quiet: tuple, delay_s: float = 0.0) -> d
 
 
 def replay_on_base(job: ReplayJob) -> dict:
-    """Simulated values of ``job.channels`` on ``job.times`` (recording time); NaN on divergence."""
+    """Simulated values of the channels :func:`returned_channels` names on ``job.times`` (recording
+    time); NaN on divergence."""
     from plant.vehicle import from_dict
 
     times = np.asarray(job.times, dtype=float)
+    returned = returned_channels(job)
     try:
         vehicle, measured = measurement_mechanisms(from_dict(job.vehicle, base_dir=job.base_dir))
         if job.esc == "off":
-            return _logged(_simulated(job, "off", vehicle, measured), job, job.channels)
+            return _logged(_simulated(job, "off", vehicle, measured), job, returned)
         # An ESC run: the motion from the recorded caliper pressures (open loop, so the
         # comparison tests the vehicle and not where the model's ESC crosses its thresholds:
         # a 1 ms earlier switch moves the whole run), the pressures from the model's ESC.
-        motion = [c for c in job.channels if c not in SWITCHED_CHANNELS]
-        pressures = [c for c in job.channels if c in SWITCHED_CHANNELS]
-        out = _logged(_simulated(job, "recorded", without_hydraulics(vehicle), measured), job, motion)
-        if job.pressure_delay_s:
-            return out  # the reconstruction's sensitivity: the motion only
-        out.update(_logged(_simulated(job, job.esc, vehicle, measured, pressures), job, pressures))
+        motion = [c for c in returned if c not in SWITCHED_CHANNELS]
+        pressures = [c for c in returned if c in SWITCHED_CHANNELS]
+        out = _logged(_simulated(job, "recorded", without_hydraulics(vehicle), measured), job, motion) if motion else {}
+        if pressures:
+            out.update(_logged(_simulated(job, job.esc, vehicle, measured, pressures), job, pressures))
         return out
     except (TrackreplayError, RuntimeError, ValueError, FloatingPointError):
-        return {c: np.full(times.size, np.nan) for c in job.channels}
+        return {c: np.full(times.size, np.nan) for c in returned}
+
+
+def returned_channels(job: ReplayJob) -> tuple:
+    """The channels ``job`` replays: all of an ESC-off run; of an ESC run, those of ``job.part``
+    (the motion alone for the pressure reconstruction's sensitivity, ``pressure_delay_s``)."""
+    if job.esc == "off" or job.part == "all" and not job.pressure_delay_s:
+        return job.channels
+    if job.part == "pressures":
+        return tuple(c for c in job.channels if c in SWITCHED_CHANNELS)
+    return tuple(c for c in job.channels if c not in SWITCHED_CHANNELS)
 
 
 def without_hydraulics(vehicle):
     """``vehicle`` without ``brake_hydraulics``: recorded caliper pressures have been through the real ones."""
-    return without_mechanisms(vehicle, ("brake_hydraulics",))
+    return without_mechanisms(vehicle, PRESSURE_PATH_MECHANISMS)
 
 
 def _simulated(job: ReplayJob, esc: str, vehicle, measured, switched: list | None = None):
@@ -215,23 +233,27 @@ class Evaluator:
     def __exit__(self, *exc):
         self.close()
 
-    def run(self, vehicles: list, observations: list,
-            pressure_delays_s: list[float] | None = None) -> list[list[dict]]:
+    def run(self, vehicles: list, observations: list, pressure_delays_s: list[float] | None = None,
+            parts: str | list[str] = "all") -> list[list[dict]]:
         """``out[i][j]``: vehicle ``i`` replayed on observation ``j`` (channel -> values on its base).
 
         ``pressure_delays_s`` (one per observation, ESC runs): the recorded caliper pressures are
-        read that much later, and only the motion is replayed.
+        read that much later, and only the motion is replayed. ``parts`` (one of :data:`PARTS`, or
+        one per vehicle): what of an ESC run is replayed, and returned.
         """
         from plant.vehicle import to_dict
 
         delays = pressure_delays_s or [0.0] * len(observations)
+        parts = [parts] * len(vehicles) if isinstance(parts, str) else list(parts)
+        if len(parts) != len(vehicles) or not set(parts) <= set(PARTS):
+            raise ValueError(f"parts must be one of {PARTS}, or one per vehicle: {parts!r}")
         jobs = []
-        for v in vehicles:
+        for v, part in zip(vehicles, parts):
             data = to_dict(v)
             for ob, delay in zip(observations, delays):
                 jobs.append(ReplayJob(ob.info.path, ob.info.esc, data, v.base_dir, ob.t0,
                                       tuple(ob.t.tolist()), tuple(ob.values), ob.measurement,
-                                      ob.entry_speed_mps, tuple(ob.quiet), ob.sample_times(), float(delay)))
+                                      ob.entry_speed_mps, tuple(ob.quiet), ob.sample_times(), float(delay), part))
         self.count += len(jobs)
         if self._pool is None:
             flat = [replay_on_base(j) for j in jobs]
@@ -239,3 +261,4 @@ class Evaluator:
             flat = list(self._pool.map(replay_on_base, jobs))
         n = len(observations)
         return [flat[i * n:(i + 1) * n] for i in range(len(vehicles))]
+

@@ -23,7 +23,11 @@ recalibrations' columns from steps of 0.5 %, 1 % and 2 % agree to a cosine of on
 for four of the five, their motion rows alone to 0.98-0.9997; nearly all of the difference is
 in the pressure rows, which hold 51-61 % of those four columns' square norm). Left in, that
 jump inflates ``J'J`` and shortens every step: the fit crawled (the 4x and 8x steps won) and
-stopped short. The chi-square that accepts a step keeps every row.
+stopped short. The chi-square that accepts a step keeps every row. So a column with motion
+content replays an ESC run's motion alone (its pressure rows are left out anyway): a Jacobian
+costs no closed-loop ESC replay except for brake hydraulics' columns. The final Jacobian's
+columns are completed by the pressure replays at the same points (:meth:`_Model.completed`),
+so the intervals and the profile read the whole forward difference.
 
 Confidence intervals here are the Gauss-Newton (linearised) ones from the final
 Jacobian, with the recalibrations' directions projected out and the residual variance
@@ -39,6 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from validation.diagnosis.candidates import Candidate
+from validation.diagnosis.evaluate import PRESSURE_PATH_MECHANISMS
 from validation.diagnosis.problem import Problem
 from validation.diagnosis.verdict import EXPLAINED_S2
 
@@ -181,6 +186,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
                 reference = None        # converged on the reference's columns: finish with the whole Jacobian
                 continue
             break
+    J = model.completed(J)
     n = r.size - nR
     result = Fit(list(candidates), [v.from_z(float(x)) for v, x in zip(variables, z[:k])], cost, n,
                  np.array(z[k:]), [], r, model.count, J, sims)
@@ -198,6 +204,11 @@ class _Model:
         self._cache: dict = {}
         # the switched samples' rows, and the prior rows (smooth)
         self.smooth_rows = np.concatenate([~problem.switched_rows(problem.train), np.ones(len(problem.recals), bool)])
+        # Columns whose variables act on the modelled pressures' path alone (brake hydraulics) need an
+        # ESC run's pressure replay; every other column's pressure rows the step leaves out anyway.
+        self.pressure_columns = [c.name in PRESSURE_PATH_MECHANISMS for c in candidates for _ in c.variables]
+        self.pressure_columns += [False] * len(problem.recals)
+        self._columns = None   # the last forward difference's points, parts, steps and centre
 
     def vehicle(self, z):
         p, v, i = self.problem, self.problem.nominal, 0
@@ -209,22 +220,28 @@ class _Model:
 
     def evaluate(self, zs) -> list[tuple[np.ndarray, list]]:
         """Residuals (with the prior rows) and training sims at each ``z``, new ones in one batch."""
-        keys = [tuple(np.round(z, 12)) for z in zs]
-        new = [i for i, key in enumerate(keys) if key not in self._cache]
-        new = list(dict.fromkeys(keys[i] for i in new))
+        return [(self._residual(z, sims), sims) for z, sims in zip(zs, self._replayed(zs, ["all"] * len(zs)))]
+
+    def _replayed(self, zs, parts) -> list[list[dict]]:
+        """Training sims of each ``z`` (of its part of an ESC run, :data:`~.evaluate.PARTS`), new ones in one batch."""
+        keys = [(_key(z), part) for z, part in zip(zs, parts)]
+        new = list(dict.fromkeys(key for key in keys if key not in self._cache))
         if new:
             p = self.problem
-            out = p.evaluator.run([self.vehicle(np.array(key)) for key in new], p.train)
+            out = p.evaluator.run([self.vehicle(np.array(z)) for z, _ in new], p.train, parts=[q for _, q in new])
             self.count += len(new)
-            for key, sims in zip(new, out):
-                r = p.vector(p.train, sims)
-                prior = np.asarray(key[self.k:]) / p.recal_sigma
-                self._cache[key] = (np.concatenate([r, prior]), sims)
+            self._cache.update(zip(new, out))
         return [self._cache[key] for key in keys]
+
+    def _residual(self, z, sims) -> np.ndarray:
+        p = self.problem
+        prior = np.asarray(_key(z)[self.k:]) / p.recal_sigma
+        return np.concatenate([p.vector(p.train, sims), prior])
 
     def jacobian(self, z, r, steps, upper, only: int | None = None, rest: np.ndarray | None = None) -> np.ndarray:
         """Forward-difference Jacobian at ``z``; with ``only``, just the first ``only`` columns, the
-        others taken from ``rest``."""
+        others taken from ``rest``. An ESC run's pressure rows are the centre's (a zero difference)
+        in the columns that are not :attr:`pressure_columns`; :meth:`completed` replays them."""
         if only is not None:
             return np.column_stack([self.jacobian(z, r, steps[:only], upper, None, None)[:, :only], rest])
         points, hs = [], []
@@ -234,8 +251,41 @@ class _Model:
             zi[i] += h
             points.append(zi)
             hs.append(h)
-        results = self.evaluate(points)
-        return np.column_stack([(ri - r) / h for (ri, _), h in zip(results, hs)])
+        parts = ["all" if self.pressure_columns[i] else "motion" for i in range(len(points))]
+        centre = self._replayed([z], ["all"])[0]
+        columns = []
+        for zi, part, h, sims in zip(points, parts, hs, self._replayed(points, parts)):
+            full = sims if part == "all" else [{**c, **s} for c, s in zip(centre, sims)]
+            columns.append((self._residual(zi, full) - r) / h)
+        self._columns = (points, parts, hs, r)
+        return np.column_stack(columns)
+
+    def completed(self, J: np.ndarray | None) -> np.ndarray | None:
+        """``J`` (the last :meth:`jacobian`) with the ESC runs' pressure rows of its motion columns
+        replayed: the intervals and the profile's linear model read the whole Jacobian."""
+        p = self.problem
+        braked = [j for j, ob in enumerate(p.train) if ob.info.esc != "off"]
+        if J is None or self._columns is None or not braked:
+            return J
+        points, parts, hs, r = self._columns
+        motion = [i for i, part in enumerate(parts) if part == "motion"]
+        if not motion:
+            return J
+        pressures = p.evaluator.run([self.vehicle(np.array(_key(points[i]))) for i in motion], [p.train[j] for j in braked],
+                                    parts="pressures")
+        self.count += len(motion)
+        J = J.copy()
+        for i, replayed in zip(motion, pressures):
+            full = list(self._replayed([points[i]], ["motion"])[0])
+            for j, sims in zip(braked, replayed):
+                full[j] = {**full[j], **sims}
+            J[:, i] = (self._residual(points[i], full) - r) / hs[i]
+        return J
+
+
+def _key(z) -> tuple:
+    """``z`` as the replays see it (and the cache keys it): rounded to 1e-12."""
+    return tuple(np.round(np.asarray(z, dtype=float), 12))
 
 
 def _reference_columns(problem: Problem, k: int) -> np.ndarray | None:
