@@ -258,7 +258,18 @@ class Evaluator:
         if self._pool is None:
             flat = [replay_on_base(j) for j in jobs]
         else:
-            flat = list(self._pool.map(replay_on_base, jobs))
+            # Longest first: a batch then ends on short replays, not on an ESC run's two while the
+            # other workers idle (the results are the same in any order).
+            order = sorted(range(len(jobs)), key=lambda i: -_expected_cost(jobs[i]))
+            flat = [None] * len(jobs)
+            for i, out in zip(order, self._pool.map(replay_on_base, [jobs[i] for i in order])):
+                flat[i] = out
         n = len(observations)
         return [flat[i * n:(i + 1) * n] for i in range(len(vehicles))]
 
+
+def _expected_cost(job: ReplayJob) -> float:
+    """A replay's relative cost: its span (s), twice for an ESC run's motion and pressures."""
+    span = job.times[-1] - job.times[0] if job.times else 0.0
+    both = job.esc != "off" and job.part == "all" and not job.pressure_delay_s
+    return span * (2.0 if both else 1.0)
