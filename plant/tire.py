@@ -66,6 +66,7 @@ available separately (:meth:`MagicFormulaTire.rolling_resistance_moment`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -313,9 +314,12 @@ class TireParams:
             A missing, unknown, mistyped or out-of-range key, or an
             inconsistent pair (named key and file).
         """
-        tire = params.load(cls, path)
-        tire.check(path)
-        return tire
+        p = Path(path)
+        try:
+            st = p.stat()
+        except OSError:
+            return _load_tire(cls, str(path), None)    # the load names the file and why it cannot be read
+        return _load_tire(cls, str(path), (str(p.resolve()), st.st_mtime_ns, st.st_size))
 
     def check(self, path: str | Path = "<memory>") -> None:
         """Cross-key consistency checks (single keys are checked on load)."""
@@ -894,3 +898,11 @@ def mf_forces(c, fz, slip_ratio, slip_angle, camber):
         return (fx, -fy, -mz)
     return (fx, fy, mz)
 
+
+@functools.lru_cache(maxsize=8)
+def _load_tire(cls, path: str, stamp) -> TireParams:
+    """A tire file's parameters, once per file version (``stamp``: where it is, its mtime and size) and process:
+    every replay builds a plant, and parsing the file was a quarter of the build."""
+    tire = params.load(cls, path)
+    tire.check(path)
+    return tire
