@@ -58,6 +58,26 @@ def _curves(axle: K.AxleKinematics, side: str) -> K.CornerCurves:
                                  rack_range=RACK_RANGE, rack_step=KIN_RACK_STEP)
 
 
+@functools.lru_cache(maxsize=16)
+def _travel_rows(axle: K.AxleKinematics, side: str) -> tuple:
+    """Per point of the fine travel grid: the 1-D table's geometric quantities (all but the spring
+    force), the strut compression from design (m) and the spring's ratio ds/dz."""
+    curves = _curves(axle, side)
+    Q = K.Q
+    v0 = lambda q, t: curves.value(Q[q], t, 0.0)  # noqa: E731 - local shorthand
+    ysign = 1.0 if side == "left" else -1.0
+    wc0_y, spring_len0, arb0 = v0("wheel_centre_y", 0.0), v0("spring_length", 0.0), v0("arb_link_z", 0.0)
+    t_lo, t_hi = TRAVEL_RANGE
+    nt = int(round((t_hi - t_lo) / FINE_TRAVEL_STEP)) + 1
+    rows = []
+    for i in range(nt):
+        t = t_lo + i * FINE_TRAVEL_STEP
+        geometry = (v0("wheel_centre_y", t) - wc0_y, v0("contact_dx", t), ysign * v0("contact_dy", t),
+                    v0("damper_ratio", t), v0("arb_link_z", t) - arb0, v0("arb_ratio", t))
+        rows.append((tuple(float(x) for x in geometry), spring_len0 - v0("spring_length", t), v0("spring_ratio", t)))
+    return tuple(rows)
+
+
 class CornerTables:
     """Everything the step loop needs from one corner's geometry and force elements.
 
@@ -88,29 +108,21 @@ class CornerTables:
         v0 = lambda q, t: curves.value(Q[q], t, 0.0)  # noqa: E731 - local shorthand
         wc0 = (v0("wheel_centre_x", 0.0), v0("wheel_centre_y", 0.0), v0("wheel_centre_z", 0.0))
         self.wheel_centre = wc0
-        spring_len0 = v0("spring_length", 0.0)
-        damper_len0 = v0("damper_length", 0.0)
-        self._damper_len0 = damper_len0
+        self._damper_len0 = v0("damper_length", 0.0)
         self._q_damper_length = Q["damper_length"]
-        arb0 = v0("arb_link_z", 0.0)
         self.design_spring_ratio = v0("spring_ratio", 0.0)
         self.design_damper_ratio = v0("damper_ratio", 0.0)
         self.design_arb_ratio = v0("arb_ratio", 0.0)
         strut_static = static_wheel_force / self.design_spring_ratio
 
-        # 1-D table on the fine travel grid.
-        t_lo, t_hi = TRAVEL_RANGE
-        nt = int(round((t_hi - t_lo) / FINE_TRAVEL_STEP)) + 1
-        tab1 = [0.0] * (nt * N1)
-        for i in range(nt):
-            t = t_lo + i * FINE_TRAVEL_STEP
-            s = spring_len0 - v0("spring_length", t)
-            row = (v0("wheel_centre_y", t) - wc0[1],
-                   v0("contact_dx", t), self.ysign * v0("contact_dy", t),
-                   (strut_static + spring(s)) * v0("spring_ratio", t),
-                   v0("damper_ratio", t), v0("arb_link_z", t) - arb0, v0("arb_ratio", t))
-            tab1[i * N1:(i + 1) * N1] = [float(x) for x in row]
-        self.t0, self.t_inv, self.nt, self.tab1 = t_lo, 1.0 / FINE_TRAVEL_STEP, nt, tab1
+        # 1-D table on the fine travel grid: the geometry's rows (once per geometry), the spring force
+        # from this vehicle's preload.
+        tab1 = []
+        for row, s, ratio in _travel_rows(axle_kinematics, side):
+            force = (strut_static + spring(s)) * ratio
+            tab1 += (row[0], row[1], row[2], float(force), row[3], row[4], row[5])
+        nt = len(tab1) // N1
+        self.t0, self.t_inv, self.nt, self.tab1 = TRAVEL_RANGE[0], 1.0 / FINE_TRAVEL_STEP, nt, tab1
 
         # 2-D (travel x rack) table of steer and camber on the loop-closure grid.
         self.nr = curves.n_rack
