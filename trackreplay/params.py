@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import tomllib
 import types
@@ -88,8 +89,7 @@ def build(cls: type[T], mapping: Any, *, file: str | Path = "<memory>", prefix: 
     """Build ``cls`` from a mapping, validating every key."""
     if not isinstance(mapping, dict):
         raise ConfigError(file, f"expected a table, got {type(mapping).__name__}", where=_where(prefix or cls.__name__))
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    hints, fields = _fields(cls)
     unknown = set(mapping) - set(fields)
     if unknown:
         key = sorted(unknown)[0]
@@ -105,6 +105,13 @@ def build(cls: type[T], mapping: Any, *, file: str | Path = "<memory>", prefix: 
             continue
         values[name] = _convert(hints[name], mapping[name], f, file, key)
     return cls(**values)
+
+
+@functools.lru_cache(maxsize=None)
+def _fields(cls: type) -> tuple[dict, dict]:
+    """``cls``'s resolved type hints and its init fields by name (resolving the hints is the slow part
+    of a build, and a class does not change)."""
+    return typing.get_type_hints(cls), {f.name: f for f in dataclasses.fields(cls) if f.init}
 
 
 def override(obj: T, dotted: str, value: Any, *, file: str = "--set") -> T:
