@@ -206,6 +206,14 @@ class Bus:
                 except KeyError:
                     raise WiringError(f"controller {ctrl.name!r} did not return its output {n!r}") from None
 
+    def read_only(self, names) -> None:
+        """Only ``names`` of :attr:`outputs` will be read (a run logging a few channels): the plant may
+        leave the outputs neither they nor any controller's inputs name uncomputed (stale;
+        :meth:`plant.plant.Plant.limit_outputs`)."""
+        limit = getattr(self.plant, "limit_outputs", None)
+        if limit is not None:
+            limit(set(names).union(*(ctrl.input_names for ctrl in self.controllers)))
+
     # ------------------------------------------------------------------ views
 
     @property

@@ -86,6 +86,10 @@ class Mechanism:
         bus then refreshes every output at every exchange, so that the history it
         sees is complete. A hook that depends only on the present state leaves it
         ``False``, and outputs no controller reads are computed only when read.
+    outputs_read_motion : bool
+        Its ``outputs`` reads only the motion outputs (:data:`plant.plant.BASIC_OUTPUT_NAMES`),
+        whatever it writes: a run that logs a few channels may then leave the outputs
+        nobody reads uncomputed (:meth:`plant.plant.Plant.limit_outputs`).
 
     Subclasses override only the points they use; the others cost nothing.
     """
@@ -95,6 +99,7 @@ class Mechanism:
     Params: ClassVar[type] = type(None)
     signature: ClassVar[Mapping[str, Any]] = {}
     outputs_keep_history: ClassVar[bool] = False
+    outputs_read_motion: ClassVar[bool] = False
 
     def __init__(self, params: Any):
         self.params = params

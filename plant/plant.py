@@ -139,6 +139,12 @@ CORNER_STEMS = ("road_wheel_angle", "brake_pressure", "damper_displacement", "da
                 "tire_force_x", "tire_force_y", "tire_force_z", "aligning_moment", "wheel_load_change")
 CORNER_OUTPUTS = tuple(_names(stem) for stem in CORNER_STEMS)
 CORNER_OUTPUT_NAMES = tuple(n for group in CORNER_OUTPUTS for n in group)
+#: Corner outputs that are a row of the step loop's buffer as it stands (the others are derived).
+BUFFER_CORNER_STEMS = {"road_wheel_angle": loop.STEER, "brake_pressure": loop.BRAKE_PRESSURE,
+                       "damper_force": loop.DAMPER_FORCE, "suspension_deflection": loop.TRAVEL,
+                       "wheel_speed": loop.WHEEL_SPEED, "camber_angle": loop.CAMBER, "slip_angle": loop.SLIP_ANGLE,
+                       "slip_ratio": loop.SLIP_RATIO, "tire_force_x": loop.FX, "tire_force_y": loop.FY,
+                       "tire_force_z": loop.FZ, "aligning_moment": loop.MZ}
 #: Outputs refreshed on every exchange when controllers read only these (see Plant.update_outputs).
 BASIC_OUTPUT_NAMES = MOTION_OUTPUTS[:21]
 OUTPUT_NAMES = MOTION_OUTPUTS + CORNER_OUTPUT_NAMES
@@ -196,6 +202,8 @@ class Plant:
         self._build_body()
         self._allocate()
         self._points = hooks.bound_points(self.mechanisms)
+        self._read_corners = None    # all outputs are computed (limit_outputs narrows them)
+        self._read_sensors = True
         for point in hooks.STEP_POINTS + ("outputs", "reset"):
             setattr(self, f"_h_{point}", self._points[point])  # tuples: empty when unused
         self._h_steer = self._points["steer"]
@@ -647,10 +655,39 @@ class Plant:
         o["steering_wheel_rate"] = self.steering_wheel_rate
         o["master_cylinder_pressure"] = 0.0
         if full:
-            self._update_sensor_outputs(o, R, a0, a1, az, aw0, aw1, aw2)
-            self._update_corner_outputs(o)
+            if self._read_sensors:
+                self._update_sensor_outputs(o, R, a0, a1, az, aw0, aw1, aw2)
+            if self._read_corners is None:
+                self._update_corner_outputs(o)
+            else:
+                b = self._buf.tolist()
+                for name, row, i in self._read_corners:
+                    o[name] = b[row][i]
         for h in self._h_outputs:
             h(self, o)
+
+    def limit_outputs(self, names=None) -> None:
+        """Compute only the outputs in ``names`` (and the motion) from here on; ``None``: all.
+
+        For a run that logs a few channels and whose controllers read only those: the
+        others keep stale values. It narrows nothing when an output hook may read more
+        than the motion (:attr:`plant.hooks.Mechanism.outputs_read_motion`) or when a
+        derived corner output (damper displacement or velocity, wheel-load change) is asked
+        for; the values computed are the same either way.
+        """
+        self._read_corners, self._read_sensors = None, True
+        if names is None or not all(h.__self__.outputs_read_motion for h in self._h_outputs):
+            return
+        names = set(names)
+        reads = []
+        for stem, group in zip(CORNER_STEMS, CORNER_OUTPUTS):
+            for i, name in enumerate(group):
+                if name in names:
+                    if stem not in BUFFER_CORNER_STEMS:
+                        return
+                    reads.append((name, BUFFER_CORNER_STEMS[stem], i))
+        self._read_corners = tuple(reads)
+        self._read_sensors = any(n in names for n in MOTION_OUTPUTS[21:24])
 
     def _update_sensor_outputs(self, o, R, a0, a1, az, aw0, aw1, aw2) -> None:
         # Vertical (body z) accelerometers: a_cg + alpha x r + w x (w x r), body point r.

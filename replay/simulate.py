@@ -260,6 +260,7 @@ def simulate(maneuver, setup: SimulationSetup = SimulationSetup(), *, run_id: st
             names += [n for n in getattr(c, "states", {}) if n not in names]
         if record is not None:
             names = [n for n in names if n in set(record)]
+            bus.read_only(names)
         capacity = int(maneuver.duration_s * setup.output_rate_hz) + 2
         recorder = Recorder(names, capacity)
         states = [c.states for c in controllers if getattr(c, "states", None)]

@@ -219,20 +219,26 @@ PURE_OUTPUT_SETTINGS = {
 }
 
 
-def _watched(vehicle, *, full_every_exchange: bool | None, seconds: float = 3.0, every: int = 5):
-    """The WATCH channels over the first ``seconds`` of the SWD, outputs read every ``every`` steps."""
+def _watched(vehicle, *, full_every_exchange: bool | None, seconds: float = 3.0, every: int = 5,
+             read_only: tuple | None = None, narrowed: bool | None = None):
+    """The WATCH channels (``read_only``'s) over the first ``seconds`` of the SWD, outputs read every
+    ``every`` steps."""
     with S.plant_of(vehicle) as plant:
         bus = S.Bus(plant, [S.Driver(S.SWD), S.ConstantInputs.no_brakes()])
         assert not bus._basic_every_exchange
         if full_every_exchange is not None:
             bus._full_every_exchange = full_every_exchange  # what the bus would do for a filtering hook
         bus.reset(entry_speed_mps=S.SWD.entry_speed_kmh / 3.6, speed_hold_until_s=S.SWD.speed_hold_until_s)
+        names = S.WATCH if read_only is None else read_only
+        if read_only is not None:
+            bus.read_only(read_only)
+            assert (plant._read_corners is not None) == narrowed
         rows = []
         for k in range(1, int(round(seconds / bus.communication_interval_s)) + 1):
             bus.step()
             if k % every == 0:
                 out = bus.outputs
-                rows.append([out[c] for c in S.WATCH])
+                rows.append([out[c] for c in names])
         return bus._full_every_exchange, np.asarray(rows)
 
 
@@ -255,3 +261,28 @@ def test_a_filtering_hook_sees_every_exchange():
     assert hooks.registry()["sensor_lag"].outputs_keep_history
     full, _ = _watched(S.vehicle_with((("sensor_lag.delay", 0.01),)), full_every_exchange=None, seconds=0.01)
     assert full is True
+
+
+#: What a diagnosis replay logs: motion, and of the corners the caliper pressures.
+LOGGED = tuple(catalog.get(n).name for n in (
+    "roll_rate", "yaw_rate", "lateral_acceleration", "roll_angle", "speed", "brake_pressure_fl", "slip_angle_fl",
+    "tire_force_z_rr", "body_vertical_acceleration_2"))
+
+
+@pytest.mark.parametrize("name", sorted(PURE_OUTPUT_SETTINGS))
+def test_a_run_logging_a_few_channels_computes_only_those_and_gets_the_same_values(name):
+    """``bus.read_only``: the plant computes only the logged outputs (corner ones from the loop's
+    buffer), bit for bit those of a full update, with each hook that reads the motion alone."""
+    vehicle = S.vehicle_with(PURE_OUTPUT_SETTINGS[name])
+    _, narrow = _watched(vehicle, full_every_exchange=None, read_only=LOGGED, narrowed=True)
+    derived = (catalog.get("damper_velocity_fl").name,)   # a derived corner output: every output is computed
+    _, full = _watched(vehicle, full_every_exchange=None, read_only=LOGGED + derived, narrowed=False)
+    assert narrow.shape == (600, len(LOGGED)) and np.array_equal(narrow, full[:, :len(LOGGED)])
+    assert np.abs(narrow[:, LOGGED.index(catalog.get("slip_angle_fl").name)]).max() > 0.01   # the SWD's slip
+
+
+def test_a_hook_that_may_read_any_output_keeps_them_all():
+    """The lag filters the channels it lists, whichever they are: nothing is narrowed with it."""
+    assert not hooks.registry()["sensor_lag"].outputs_read_motion
+    _watched(S.vehicle_with((("sensor_lag.delay", 0.01),)), full_every_exchange=None, seconds=0.01,
+             read_only=LOGGED, narrowed=False)

@@ -71,6 +71,7 @@ class AccelerometerGravity(hooks.Mechanism):
     kind = "measurement"
     stage = 20
     Params = AccelerometerGravityParams
+    outputs_read_motion = True   # its outputs hook reads the motion outputs only
     signature = {
         "channels": {**effects("gain", _AY), **effects("offset", _AX, _AZ)},
         "band_hz": (0.0, 3.0),

@@ -112,6 +112,7 @@ class BodyMountCompliance(hooks.Mechanism):
     kind = "physics"
     stage = 0
     Params = BodyMountParams
+    outputs_read_motion = True   # its outputs hook reads the motion outputs only
     signature = {
         "channels": {**effects("gain", _ROLL, _P, _DP, _PITCH, _Q, _DQ), **effects("frequency", *_ACCEL_NAMES)},
         "band_hz": (0.3, 8.0),

@@ -62,6 +62,7 @@ class SensorOffset(hooks.Mechanism):
     kind = "measurement"
     stage = 10
     Params = SensorOffsetParams
+    outputs_read_motion = True   # its outputs hook reads the motion outputs only
     signature = {
         "channels": {**effects("gain", _AY), **effects("offset", _AX),
                      **effects("gain", _VY, _BETA), **effects("level", _AZ)},

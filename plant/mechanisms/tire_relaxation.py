@@ -66,6 +66,7 @@ class TireRelaxation(hooks.Mechanism):
     kind = "physics"
     stage = 0
     Params = TireRelaxationParams
+    outputs_read_motion = True   # its outputs hook reads the motion outputs only
     signature = {
         "channels": {**effects("phase", "yaw_rate", "lateral_acceleration", "roll_rate", "sideslip_angle"),
                      **effects("phase", "tire_force_y", "aligning_moment")},
