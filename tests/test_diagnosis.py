@@ -9,6 +9,7 @@ module-scoped tmp dir, and diagnosed through the real plant. The diagnosis never
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from concurrent.futures import ProcessPoolExecutor
 
@@ -23,19 +24,26 @@ from validation.diagnosis.pipeline import diagnose
 
 SEED = 11
 CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
-# The diagnosis campaign without its three ESC runs (9 runs: 6 train, 3 holdout). The ESC runs
-# are there for brake_hydraulics, which only the proof (tests/test_diagnosis_proof.py) covers;
-# without them every replay of the data costs a quarter less, which keeps this file in budget.
-CI_RUNS = [r for r in diagnosis_runs() if r.esc == "off"]
+# A smaller diagnosis campaign, to keep `make test` within 30 minutes on a slow 2-core machine
+# (the proof, tests/test_diagnosis_proof.py, diagnoses all 12 runs as they are): no ESC runs (they
+# are there for brake_hydraulics, which only the proof covers); four training runs, all Sine with
+# Dwell of one length, so that a replay of the training set is two rounds of the 2-worker pool
+# (80 km/h at 120 deg cw and 140 deg ccw, 60 km/h, 100 km/h; the smallest SwD and the training SIS,
+# the longest run, are left out); the three held-out runs (SwD both ways at 80 and 100 km/h, and an
+# SIS); and at most 1 s of logging after the steer (a SwD run 4.4 s instead of 5.4 s).
+CI_RUNS = [dataclasses.replace(r, post_steer_s=min(r.post_steer_s, 1.0)) for r in diagnosis_runs() if r.esc == "off"
+           and not (r.split == "train" and (r.maneuver == "sis" or r.amplitude_deg == 80.0))]
 
 ROLL, ROLL_RATE, YAW_RATE, AY = (catalog.get(n).name for n in
                                  ("roll_angle", "roll_rate", "yaw_rate", "lateral_acceleration"))
 BAR = "front.anti_roll_bar.torsional_rate_n_m_rad"
 
-# mechanism -> (effect NAME.PARAM=VALUE, tolerance on the main parameter, affected channels)
+# mechanism -> (effect NAME.PARAM=VALUE, tolerance on the main parameter, affected channels).
+# Two physical mechanisms and two of the measurement; steering compliance, the costliest single
+# case to fit, is left to the proof, and body-mount compliance is in the overlapping pair too.
 SINGLE = {
     "body_mount_compliance": ("body_mount_compliance.roll_stiffness=2.5e5", 0.25, (ROLL, ROLL_RATE)),
-    "steering_compliance": ("steering_compliance.compliance=3e-5", 0.25, (YAW_RATE, AY)),
+    "road": ("road.crossfall_angle=0.02", 0.25, (YAW_RATE, AY)),   # the slope's pull: a yaw and a lateral bias
     # The recording states accel_frame='corrected' while the sensor is body-fixed: the unstated
     # share of gravity in the readings is 1.
     "accelerometer_gravity": ("accelerometer_gravity.gravity_scale=1.0", 0.25, (AY,)),
