@@ -24,7 +24,7 @@ from validation.diagnosis.pipeline import diagnose
 
 SEED = 11
 CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
-# A smaller diagnosis campaign, to keep `make test` within 30 minutes on a slow 2-core machine
+# A smaller diagnosis campaign, to bring `make test` near its 30 minutes on a slow 2-core machine
 # (the proof, tests/test_diagnosis_proof.py, diagnoses all 12 runs as they are): no ESC runs (they
 # are there for brake_hydraulics, which only the proof covers); four training runs, all Sine with
 # Dwell of one length, so that a replay of the training set is two rounds of the 2-worker pool
