@@ -24,15 +24,17 @@ from validation.diagnosis.pipeline import diagnose
 
 SEED = 11
 CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
-# A smaller diagnosis campaign, to bring `make test` near its 30 minutes on a slow 2-core machine
-# (the proof, tests/test_diagnosis_proof.py, diagnoses all 12 runs as they are): no ESC runs (they
-# are there for brake_hydraulics, which only the proof covers); four training runs, all Sine with
-# Dwell of one length, so that a replay of the training set is two rounds of the 2-worker pool
-# (80 km/h at 120 deg cw and 140 deg ccw, 60 km/h, 100 km/h; the smallest SwD and the training SIS,
-# the longest run, are left out); the three held-out runs (SwD both ways at 80 and 100 km/h, and an
-# SIS); and at most 1 s of logging after the steer (a SwD run 4.4 s instead of 5.4 s).
-CI_RUNS = [dataclasses.replace(r, post_steer_s=min(r.post_steer_s, 1.0)) for r in diagnosis_runs() if r.esc == "off"
-           and not (r.split == "train" and (r.maneuver == "sis" or r.amplitude_deg == 80.0))]
+# A smaller diagnosis campaign, so that `make test` stays within its 30 minutes on a slow 2-core
+# machine (the proof, tests/test_diagnosis_proof.py, diagnoses all 12 runs as they are): no ESC runs
+# (they are there for brake_hydraulics, which only the proof covers); two training runs, Sine with
+# Dwell both ways at two speeds (80 km/h 140 deg ccw, 100 km/h 90 deg cw), so that a replay of the
+# training set is one round of the 2-worker pool; the three held-out runs (SwD both ways at 80 and
+# 100 km/h, and an SIS); 1.25 s of straight running before the steer (the shortest the FMVSS zeroing
+# range allows; the noise floors come from 0.1-1.1 s of it) and at most 1 s of logging after it.
+CI_TRAIN = {(80.0, 140.0, "ccw"), (100.0, 90.0, "cw")}   # (km/h, deg, first turn)
+CI_RUNS = [dataclasses.replace(r, pre_steer_s=1.25, post_steer_s=min(r.post_steer_s, 1.0))
+           for r in diagnosis_runs() if r.esc == "off"
+           and (r.split == "holdout" or (r.entry_speed_kmh, r.amplitude_deg, r.direction) in CI_TRAIN)]
 
 ROLL, ROLL_RATE, YAW_RATE, AY = (catalog.get(n).name for n in
                                  ("roll_angle", "roll_rate", "yaw_rate", "lateral_acceleration"))
