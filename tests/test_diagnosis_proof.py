@@ -6,9 +6,10 @@ campaign (8 train, 4 holdout, ESC runs included: brake_hydraulics needs braking)
 ``--perturb default --noise default``; seeds and magnitudes from this file, the diagnosis
 never reads truth.toml. Tolerance on the main parameter: 25 %, 35 % for tire_relaxation
 and sensor_lag (weakly identifiable at the Sine with Dwell's 0.7 Hz: a lag of a few
-hundredths of a second is a few degrees of phase). The held-out NRMSE check (affected
-channels at least halved) is made for the mechanisms with an obvious affected channel
-(:data:`AFFECTED`); the others move many channels a little, none of which need halve.
+hundredths of a second is a few degrees of phase). The held-out NRMSE of each mechanism's
+affected channels (:data:`AFFECTED`: the channels it mainly moves on these maneuvers) must at
+least halve from the nominal model's to the diagnosed model's; brake hydraulics' on the held-out
+runs with ESC braking, the only ones it acts in.
 
 At the end of the module the pass/fail table per case goes to ``out/proof-diagnosis.md``
 (for the README).
@@ -16,6 +17,7 @@ At the end of the module the pass/fail table per case goes to ``out/proof-diagno
 
 from __future__ import annotations
 
+import math
 import subprocess
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -28,6 +30,7 @@ from replay.proving_ground import generate_campaign
 from trackreplay import catalog
 from trackreplay.errors import atomic_output
 from validation.diagnosis.pipeline import diagnose
+from validation.diagnosis.rank import channel_nrmse
 
 from test_diagnosis import _split, _stiffer_front_bar  # the CI part's effect helpers (tests/ is on sys.path)
 
@@ -37,8 +40,9 @@ SEED = 11
 CREATED_AT = "2025-01-15T00:00:00Z"  # pinned: the same arguments give the same recordings
 REPORT = Path(__file__).resolve().parents[1] / "out" / "proof-diagnosis.md"
 
-ROLL, ROLL_RATE, YAW_RATE, AY = (catalog.get(n).name for n in
-                                 ("roll_angle", "roll_rate", "yaw_rate", "lateral_acceleration"))
+ROLL, ROLL_RATE, YAW_RATE, AY, PITCH_RATE, SPEED = (catalog.get(n).name for n in (
+    "roll_angle", "roll_rate", "yaw_rate", "lateral_acceleration", "pitch_rate", "speed"))
+BRAKE_PRESSURES = tuple(catalog.get(f"brake_pressure_{c}").name for c in ("fl", "fr", "rl", "rr"))
 
 # mechanism -> (effect NAME.PARAM=VALUE at a realistic magnitude, tolerance on the main parameter)
 CASES = {
@@ -56,13 +60,22 @@ CASES = {
     "sensor_offset": ("sensor_offset.offset_x=-0.8", 0.25),
     "sensor_lag": ("sensor_lag.time_constant=0.03", 0.35),
 }
-# mechanism -> channels whose held-out NRMSE must at least halve
+# mechanism -> channels whose held-out NRMSE must at least halve (what it mainly moves in a SwD or SIS)
 AFFECTED = {
     "body_mount_compliance": (ROLL, ROLL_RATE),
     "steering_compliance": (YAW_RATE, AY),
+    "tire_relaxation": (YAW_RATE, AY),              # the lateral force lags the slip
+    "brake_hydraulics": BRAKE_PRESSURES,            # ... on the held-out ESC runs (BRAKING)
+    "damper_friction": (ROLL_RATE,),
+    "damper_frequency_dependence": (PITCH_RATE,),   # its stiffness acts at the pitch frequency and above
+    "aero_drag": (SPEED,),
+    "rolling_resistance": (SPEED,),
+    "road": (YAW_RATE, AY),                         # the crossfall's pull
     "accelerometer_gravity": (AY,),
     "sensor_offset": (AY,),
+    "sensor_lag": (YAW_RATE, AY, ROLL_RATE),        # the three large inertial signals
 }
+BRAKING = ("brake_hydraulics",)   # act only while braking: their check is on the held-out ESC runs
 PAIRS = (("body_mount_compliance", "accelerometer_gravity"), ("steering_compliance", "sensor_offset"),
          ("tire_relaxation", "aero_drag"))
 
@@ -126,9 +139,10 @@ def _single_failures(dx, mechanism: str) -> list[str]:
     value = _params(dx).get(key)
     if value is None or abs(value - truth) > tol * abs(truth):
         failures.append(f"{key} {value} vs {truth} (tolerance {100 * tol:.0f} %)")
-    for c in AFFECTED.get(mechanism, ()):
-        before, after = dx.nominal_heldout_nrmse.get(c), dx.model.heldout_nrmse.get(c)
-        if before is None or after is None or after > 0.5 * before:
+    if mechanism not in AFFECTED:
+        failures.append("no affected channels stated")
+    for c, (before, after) in _heldout_nrmse(dx, [mechanism]).items():
+        if not after <= 0.5 * before:   # NaN fails too
             failures.append(f"held-out NRMSE {c} {after} vs nominal {before} (not halved)")
     others = [h.fit.name for h in dx.hypotheses if h.significant and h is not top]
     if others:
@@ -136,19 +150,37 @@ def _single_failures(dx, mechanism: str) -> list[str]:
     return failures
 
 
-def _record(table, case, effects, run, check):
+def _heldout_nrmse(dx, mechanisms) -> dict[str, tuple[float, float]]:
+    """Held-out NRMSE (fraction) of the mechanisms' affected channels: nominal model, diagnosed model."""
+    problem = dx.problem
+    runs = range(len(problem.holdout))
+    if all(m in BRAKING for m in mechanisms):
+        runs = [i for i in runs if problem.holdout[i].info.esc != "off"]
+    obs = [problem.holdout[i] for i in runs]
+    before = channel_nrmse(problem, obs, [problem.sims_nominal_holdout[i] for i in runs])
+    after = channel_nrmse(problem, obs, [dx.model.heldout_sims[i] for i in runs])
+    channels = dict.fromkeys(c for m in mechanisms for c in AFFECTED.get(m, ()))
+    return {c: (before.get(c, math.nan), after.get(c, math.nan)) for c in channels}
+
+
+def _heldout_cell(dx, mechanisms) -> str:
+    cells = [f"{c} {100 * b:.2f} -> {100 * a:.2f} %" for c, (b, a) in _heldout_nrmse(dx, mechanisms).items()]
+    return "; ".join(cells) or "-"
+
+
+def _record(table, case, effects, run, check, mechanisms=()):
     """Run the case, append its row, fail with the reasons (a crash is recorded too)."""
     try:
         dx, t_gen, t_dx = run()
     except Exception as exc:
         table.append({"case": case, "effects": effects, "verdict": "error", "named": "-", "fitted": "-",
-                      "failures": [f"{type(exc).__name__}: {exc}"], "time": "-"})
+                      "heldout": "-", "failures": [f"{type(exc).__name__}: {exc}"], "time": "-"})
         _write_table(table)
         raise
     failures = check(dx)
     table.append({"case": case, "effects": effects, "verdict": dx.verdict,
                   "named": " + ".join(sorted(_named(dx))) or "-", "fitted": _fitted_vs_true(dx, effects),
-                  "failures": failures, "time": f"{t_gen:.0f} s + {t_dx:.0f} s"})
+                  "heldout": _heldout_cell(dx, mechanisms), "failures": failures, "time": f"{t_gen:.0f} s + {t_dx:.0f} s"})
     _write_table(table)  # after every case: a proof stopped part-way keeps what it measured
     assert not failures, (failures, dx.reasons)
 
@@ -157,7 +189,7 @@ def _record(table, case, effects, run, check):
 def test_every_mechanism(mechanism, pool, tmp_path, table):
     effects = [CASES[mechanism][0]]
     _record(table, mechanism, effects, lambda: _diagnosed(pool, tmp_path / mechanism, effects),
-            lambda dx: _single_failures(dx, mechanism))
+            lambda dx: _single_failures(dx, mechanism), [mechanism])
 
 
 def test_null_case(pool, tmp_path, table):
@@ -189,7 +221,7 @@ def test_pairs(pair, pool, tmp_path, table):
         named = _named(dx)
         return failures + ([] if named == set(pair) else [f"named {' + '.join(sorted(named)) or 'nothing'}"])
 
-    _record(table, " + ".join(pair), effects, lambda: _diagnosed(pool, tmp_path / "pair", effects), check)
+    _record(table, " + ".join(pair), effects, lambda: _diagnosed(pool, tmp_path / "pair", effects), check, pair)
 
 
 def _write_table(rows: list[dict]) -> None:
@@ -207,19 +239,26 @@ def _write_table(rows: list[dict]) -> None:
         f"tests/test_diagnosis_proof.py: each case is a proving-ground "
         f"`diagnosis` campaign (12 runs: 8 train, 4 holdout) with only its effects on, `--perturb default "
         f"--noise default`, seed {SEED}. Main parameter within 25 % (35 % for tire_relaxation and sensor_lag); "
-        f"time = generation + diagnosis on 2 cores. {passed} of {len(rows)} cases pass.",
+        f"held-out NRMSE of the affected channels, nominal -> diagnosed model, at least halved (single "
+        f"mechanisms; shown for pairs); time = generation + diagnosis on 2 cores. "
+        f"{passed} of {len(rows)} cases pass.",
         "",
         HEADER,
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        cells = (r["case"], r["verdict"], r["named"], r["fitted"], _result(r), r["time"], r["date"])
+        cells = (r["case"], r["verdict"], r["named"], r["fitted"], r.get("heldout", "-"), _result(r), r["time"],
+                 r["date"])
         lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
     with atomic_output(REPORT) as tmp:
         tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-HEADER = "| case | verdict | named | main parameter: fitted / true | result | time | date, commit |"
+HEADER = ("| case | verdict | named | main parameter: fitted / true | held-out NRMSE of the affected channels "
+          "| result | time | date, commit |")
+#: The headers of earlier tables (their rows are read with the held-out cell "-").
+OLD_HEADERS = ("| case | verdict | named | main parameter: fitted / true | result | time | date, commit |",
+               "| case | verdict | named | main parameter: fitted / true | result | time | date |")
 
 
 def _commit() -> str:
@@ -246,13 +285,16 @@ def _previous_rows() -> list[dict]:
     """The rows of the last table (a run of part of the proof keeps the other cases' latest result)."""
     if not REPORT.exists():
         return []
-    rows, keys = [], ("case", "verdict", "named", "fitted", "result", "time", "date")
+    keys = ("case", "verdict", "named", "fitted", "heldout", "result", "time", "date")
     lines = REPORT.read_text(encoding="utf-8").splitlines()
-    header = next((h for h in (HEADER, HEADER.replace("date, commit", "date")) if h in lines), None)
+    header = next((h for h in (HEADER,) + OLD_HEADERS if h in lines), None)
     if header is None:
         return []
+    rows = []
     for line in lines[lines.index(header) + 2:]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if header != HEADER and len(cells) == len(keys) - 1:
+            cells.insert(4, "-")
         if len(cells) == len(keys):
             rows.append(dict(zip(keys, cells)))
     return rows
