@@ -150,21 +150,27 @@ def _single_failures(dx, mechanism: str) -> list[str]:
     return failures
 
 
-def _heldout_nrmse(dx, mechanisms) -> dict[str, tuple[float, float]]:
-    """Held-out NRMSE (fraction) of the mechanisms' affected channels: nominal model, diagnosed model."""
+def _heldout_nrmse(dx, mechanisms, recalibrated: bool = False) -> dict[str, tuple[float, float]]:
+    """Held-out NRMSE (fraction) of the mechanisms' affected channels: nominal model (``recalibrated``:
+    the recalibration-only model), diagnosed model."""
     problem = dx.problem
     runs = range(len(problem.holdout))
     if all(m in BRAKING for m in mechanisms):
         runs = [i for i in runs if problem.holdout[i].info.esc != "off"]
     obs = [problem.holdout[i] for i in runs]
-    before = channel_nrmse(problem, obs, [problem.sims_nominal_holdout[i] for i in runs])
+    reference = dx.baseline.heldout_sims if recalibrated else problem.sims_nominal_holdout
+    before = channel_nrmse(problem, obs, [reference[i] for i in runs])
     after = channel_nrmse(problem, obs, [dx.model.heldout_sims[i] for i in runs])
     channels = dict.fromkeys(c for m in mechanisms for c in AFFECTED.get(m, ()))
     return {c: (before.get(c, math.nan), after.get(c, math.nan)) for c in channels}
 
 
 def _heldout_cell(dx, mechanisms) -> str:
-    cells = [f"{c} {100 * b:.2f} -> {100 * a:.2f} %" for c, (b, a) in _heldout_nrmse(dx, mechanisms).items()]
+    """``channel nominal -> diagnosed %`` per affected channel, with the recalibration-only model's
+    figure (how much of the cut the recalibrations alone make: the perturbations are misfits too)."""
+    recal = _heldout_nrmse(dx, mechanisms, recalibrated=True)
+    cells = [f"{c} {100 * b:.2f} -> {100 * a:.2f} % (recalibrated only {100 * recal[c][0]:.2f} %)"
+             for c, (b, a) in _heldout_nrmse(dx, mechanisms).items()]
     return "; ".join(cells) or "-"
 
 
