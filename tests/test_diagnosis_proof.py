@@ -186,7 +186,8 @@ def _record(table, case, effects, run, check, mechanisms=()):
     failures = check(dx)
     table.append({"case": case, "effects": effects, "verdict": dx.verdict,
                   "named": " + ".join(sorted(_named(dx))) or "-", "fitted": _fitted_vs_true(dx, effects),
-                  "heldout": _heldout_cell(dx, mechanisms), "failures": failures, "time": f"{t_gen:.0f} s + {t_dx:.0f} s"})
+                  "heldout": _heldout_cell(dx, mechanisms), "failures": failures,
+                  "time": f"{t_gen:.0f} s + {t_dx:.0f} s"})
     _write_table(table)  # after every case: a proof stopped part-way keeps what it measured
     assert not failures, (failures, dx.reasons)
 
