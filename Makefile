@@ -18,8 +18,9 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(PY) -m trackreplay demo -o $(OUT)
 
+# Two workers, a file each at a time: most files use one core, the diagnosis cases two.
 test: $(STAMP)
-	$(PY) -m pytest -q -m "not proof"
+	$(PY) -m pytest -q -m "not proof" -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(PY) -m trackreplay bench

@@ -32,7 +32,7 @@ from trackreplay.errors import atomic_output
 from validation.diagnosis.pipeline import diagnose
 from validation.diagnosis.rank import channel_nrmse
 
-from test_diagnosis import _split, _stiffer_front_bar  # the CI part's effect helpers (tests/ is on sys.path)
+from diagnosis_ci import fitted_params, split_effect, stiffer_front_bar  # the CI part's helpers (tests/ is on sys.path)
 
 pytestmark = pytest.mark.proof
 
@@ -105,19 +105,15 @@ def _diagnosed(pool, folder, effects):
     return dx, t1 - t0, time.perf_counter() - t1
 
 
-def _params(dx):
-    return {var.key: x for w in dx.winners for var, x in zip(w.fit.variables(), w.fit.values)}
-
-
 def _named(dx) -> set[str]:
     return {c.name for w in dx.winners for c in w.fit.candidates}
 
 
 def _fitted_vs_true(dx, effects) -> str:
-    p = _params(dx)
+    p = fitted_params(dx)
     out = []
     for effect in effects:
-        key, truth = _split(effect)
+        key, truth = split_effect(effect)
         param = key.rpartition(".")[2]
         if key in p:
             out.append(f"{param} {p[key]:.3g} / {truth:.3g} ({100 * (p[key] / truth - 1):+.0f} %)")
@@ -128,7 +124,7 @@ def _fitted_vs_true(dx, effects) -> str:
 
 def _single_failures(dx, mechanism: str) -> list[str]:
     effect, tol = CASES[mechanism]
-    key, truth = _split(effect)
+    key, truth = split_effect(effect)
     failures = []
     if dx.verdict != "identified":
         failures.append(f"verdict {dx.verdict}")
@@ -136,12 +132,12 @@ def _single_failures(dx, mechanism: str) -> list[str]:
     names = [c.name for c in top.fit.candidates] if top else []
     if names != [mechanism]:
         failures.append(f"top {' + '.join(names) or 'nothing'}")
-    value = _params(dx).get(key)
+    value = fitted_params(dx).get(key)
     if value is None or abs(value - truth) > tol * abs(truth):
         failures.append(f"{key} {value} vs {truth} (tolerance {100 * tol:.0f} %)")
     if mechanism not in AFFECTED:
         failures.append("no affected channels stated")
-    for c, (before, after) in _heldout_nrmse(dx, [mechanism]).items():
+    for c, (before, _, after) in _heldout_nrmse(dx, [mechanism]).items():
         if not after <= 0.5 * before:   # NaN fails too
             failures.append(f"held-out NRMSE {c} {after} vs nominal {before} (not halved)")
     others = [h.fit.name for h in dx.hypotheses if h.significant and h is not top]
@@ -150,27 +146,25 @@ def _single_failures(dx, mechanism: str) -> list[str]:
     return failures
 
 
-def _heldout_nrmse(dx, mechanisms, recalibrated: bool = False) -> dict[str, tuple[float, float]]:
-    """Held-out NRMSE (fraction) of the mechanisms' affected channels: nominal model (``recalibrated``:
-    the recalibration-only model), diagnosed model."""
+def _heldout_nrmse(dx, mechanisms) -> dict[str, tuple[float, float, float]]:
+    """Held-out NRMSE (fraction) of the mechanisms' affected channels: nominal model, recalibration-only
+    model, diagnosed model."""
     problem = dx.problem
     runs = range(len(problem.holdout))
     if all(m in BRAKING for m in mechanisms):
         runs = [i for i in runs if problem.holdout[i].info.esc != "off"]
     obs = [problem.holdout[i] for i in runs]
-    reference = dx.baseline.heldout_sims if recalibrated else problem.sims_nominal_holdout
-    before = channel_nrmse(problem, obs, [reference[i] for i in runs])
-    after = channel_nrmse(problem, obs, [dx.model.heldout_sims[i] for i in runs])
+    models = (problem.sims_nominal_holdout, dx.baseline.heldout_sims, dx.model.heldout_sims)
+    nrmse = [channel_nrmse(problem, obs, [sims[i] for i in runs]) for sims in models]
     channels = dict.fromkeys(c for m in mechanisms for c in AFFECTED.get(m, ()))
-    return {c: (before.get(c, math.nan), after.get(c, math.nan)) for c in channels}
+    return {c: tuple(n.get(c, math.nan) for n in nrmse) for c in channels}
 
 
 def _heldout_cell(dx, mechanisms) -> str:
     """``channel nominal -> diagnosed %`` per affected channel, with the recalibration-only model's
     figure (how much of the cut the recalibrations alone make: the perturbations are misfits too)."""
-    recal = _heldout_nrmse(dx, mechanisms, recalibrated=True)
-    cells = [f"{c} {100 * b:.2f} -> {100 * a:.2f} % (recalibrated only {100 * recal[c][0]:.2f} %)"
-             for c, (b, a) in _heldout_nrmse(dx, mechanisms).items()]
+    cells = [f"{c} {100 * b:.2f} -> {100 * a:.2f} % (recalibrated only {100 * r:.2f} %)"
+             for c, (b, r, a) in _heldout_nrmse(dx, mechanisms).items()]
     return "; ".join(cells) or "-"
 
 
@@ -210,7 +204,7 @@ def test_null_case(pool, tmp_path, table):
 
 
 def test_out_of_library_effect(pool, tmp_path, table):
-    effects = [_stiffer_front_bar()]
+    effects = [stiffer_front_bar()]
 
     def check(dx):
         return [] if dx.verdict in ("unexplained", "ambiguous") else [f"verdict {dx.verdict}"]

@@ -1,0 +1,32 @@
+"""The CI part of the diagnosis proof (issue 9): the null case, the overlapping pair and the
+out-of-library case, on the CI campaign (tests/diagnosis_ci.py)."""
+
+from __future__ import annotations
+
+import pytest
+
+from diagnosis_ci import diagnosed, fitted_params, split_effect, stiffer_front_bar  # noqa: F401 (a fixture)
+
+pytestmark = pytest.mark.start_first   # a quarter of make test's time (tests/conftest.py)
+
+PAIR = ("body_mount_compliance.roll_stiffness=3e5", "accelerometer_gravity.gravity_scale=1.0")
+
+
+def test_null_case_is_none(diagnosed):
+    dx = diagnosed("null", [])
+    assert dx.verdict == "none", dx.reasons
+    assert not any(h.significant for h in dx.hypotheses)
+
+
+def test_overlapping_pair_names_both(diagnosed):
+    dx = diagnosed("pair", PAIR)
+    named = {c.name for w in dx.winners for c in w.fit.candidates}
+    assert named == {"body_mount_compliance", "accelerometer_gravity"}, dx.reasons
+    assert dx.verdict == "identified"
+    key, truth = split_effect(PAIR[0])
+    assert abs(fitted_params(dx)[key] - truth) <= 0.25 * truth
+
+
+def test_out_of_library_effect_is_not_confidently_misnamed(diagnosed):
+    dx = diagnosed("out_of_library", [stiffer_front_bar()])
+    assert dx.verdict in ("unexplained", "ambiguous"), (dx.verdict, dx.reasons)
