@@ -72,7 +72,7 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
         problem = Problem(train, hold, floors, nominal, ev, recalibrations(nominal))
         say(f"diagnose: replaying {len(observations)} runs with the nominal model")
         problem.prepare()
-        findings = locate(observations, problem.sims_nominal_train + problem.sims_nominal_holdout, floors)
+        findings = nominal_findings(problem)
         timings["locate_s"] = time.perf_counter() - t_start
         say("diagnose: fitting the recalibrations alone")
         base = baseline(problem)
@@ -124,6 +124,13 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
     timings["replays"] = ev.count
     dx.timings = timings
     return dx
+
+
+def nominal_findings(problem: Problem) -> list[Finding]:
+    """Where the nominal replays miss, each recording against its own replay (the splits of a file
+    list or a manifest interleave: the replays are held train first, then held out)."""
+    return locate(problem.train + problem.holdout, problem.sims_nominal_train + problem.sims_nominal_holdout,
+                  problem.floors)
 
 
 def named(dx: Diagnosis) -> list[Scored]:
