@@ -37,6 +37,7 @@ def import_error(tmp_path, capsys, name, content, *extra, encoding="utf-8"):
 CSV_CASES = {
     "empty file": ("", "empty file", None),
     "only blank lines": ("\n\n  \n", "empty file", None),
+    "a byte-order mark only": ("\ufeff\n", "no header row", "line 1"),
     "missing time column": ("yaw_rate[deg/s],speed[km/h]\n1,2\n", "no time column", "line 1"),
     "unknown unit": ("time[s],yaw_rate[furlong/s]\n0,1\n", "unknown unit 'furlong/s'", "column 'yaw_rate[furlong/s]'"),
     "unit of another dimension": ("time[s],speed[deg]\n0,1\n", "does not convert", "column 'speed[deg]'"),
@@ -225,3 +226,13 @@ def test_export_unknown_suffix(tmp_path, capsys, good_run):
     out = tmp_path / "out" / "table.xlsx"
     err = run_cli(capsys, ["export", str(good_run), "-o", str(out)], out)
     assert "unknown output format '.xlsx'" in err
+
+
+@pytest.mark.parametrize("again", [False, True])
+def test_replay_over_its_own_input_is_refused(tmp_path, capsys, good_run, again):
+    before = good_run.read_bytes()
+    args = ["replay", "--again", str(good_run)] if again else ["replay", str(good_run)]
+    assert main(args + ["-o", str(good_run)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"trackreplay replay: error: {good_run}") and "would overwrite the input" in err
+    assert good_run.read_bytes() == before

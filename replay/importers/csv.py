@@ -58,6 +58,8 @@ def read_csv(path: str | Path, chmap: ChannelMap | None = None) -> RawTable:
     while rows and not rows[-1]:  # trailing blank lines are not rows
         rows.pop()
         lines.pop()
+    if not rows:   # a byte-order mark or blank lines only: the file had bytes, but no text
+        raise InputError(path, "no header row: the file holds no text", where="line 1")
     header, cells = rows[0], rows[1:]
     names, file_units = _header(path, header)
     time_col = _time_column(path, header, names, chmap)
