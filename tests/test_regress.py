@@ -69,6 +69,24 @@ def test_cache_key_covers_recording_configuration_and_code():
     k = run_key("a" * 64, base, code)
     assert k != run_key("b" * 64, base, code) and k != run_key("a" * 64, base + " ", code)
     assert k != run_key("a" * 64, base, "0" * 64)
+    # the run's identity: one file listed twice, or an entry whose maneuver was edited, is its own result
+    own = run_key("a" * 64, base, code, ("r1", "c", "swd"))
+    assert own != run_key("a" * 64, base, code, ("r2", "c", "swd"))
+    assert own != run_key("a" * 64, base, code, ("r1", "c", "sis"))
+    assert own != run_key("a" * 64, base, code, ("r1", "d", "swd"))
+
+
+def test_update_baseline_given_the_manifest_writes_beside_it(tiny, serial, tmp_path):
+    path = tiny / B.BASELINE_FILE
+    kept = path.read_bytes() if path.is_file() else None
+    try:
+        assert main(["regress", str(tiny / "manifest.toml"), "--update-baseline", "--jobs", "1"]) == 0
+        assert json.loads(path.read_text())["runs"] == serial.runs
+    finally:
+        if kept is None:
+            path.unlink(missing_ok=True)
+        else:
+            path.write_bytes(kept)
 
 
 def test_baseline_tolerances_and_exit_codes(tiny, serial, capsys):

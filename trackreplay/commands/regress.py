@@ -50,7 +50,7 @@ def run(args) -> int:
         with atomic_output(args.json) as tmp:
             tmp.write_text(json.dumps(result.to_json(), indent=1, allow_nan=False) + "\n", encoding="utf-8")
     if args.update_baseline:
-        path = Path(args.baseline) if args.baseline else Path(args.dataset) / B.BASELINE_FILE
+        path = Path(args.baseline) if args.baseline else result.default_baseline
         old = B.load(path) if path.is_file() else None
         tolerances = old.get("tolerances") if old else None
         doc = result.document(tolerances)

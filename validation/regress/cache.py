@@ -60,8 +60,12 @@ def configuration(vehicle_file: str, esc: str, ces: bool, overrides: tuple) -> s
     return text + f"\n# tire sha256 {file_sha256(vehicle.tire_path)}\n"
 
 
-def run_key(recording_sha256: str, config_text: str, code: str) -> str:
-    doc = {"v": CACHE_VERSION, "recording": recording_sha256, "config": config_text, "code": code}
+def run_key(recording_sha256: str, config_text: str, code: str, identity: tuple = ()) -> str:
+    """The cache key of one run's result. ``identity`` (run id, campaign, maneuver) is in it: the result
+    carries them and the evaluation branches on the maneuver, so two manifest entries of one file, or an
+    entry whose maneuver was edited, are results of their own."""
+    doc = {"v": CACHE_VERSION, "recording": recording_sha256, "config": config_text, "code": code,
+           "identity": list(identity)}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 

@@ -46,6 +46,9 @@ class RegressionResult:
     moved : list of Moved
         Beyond tolerance against the baseline (empty without one).
     baseline_path : Path or None
+        The baseline compared with (None without one).
+    default_baseline : Path or None
+        Where the dataset keeps its baseline (``<dataset root>/baseline.json``).
     computed, cached : int
         Runs evaluated now, and taken from the cache.
     wall_time_s : float
@@ -63,6 +66,7 @@ class RegressionResult:
     wall_time_s: float = 0.0
     notes: dict = field(default_factory=dict)
     code_version: str = ""
+    default_baseline: Path | None = None
 
     @property
     def passed(self) -> bool:
@@ -106,7 +110,8 @@ def _keys(task_list: list[RunTask], manifest: Manifest) -> list[str]:
         if actual != shas[t.run_id]:
             raise InputError(t.path, f"sha256 {actual[:12]}... differs from the manifest's {shas[t.run_id][:12]}...: "
                                      "the recording changed (`trackreplay datasets verify`)")
-        keys.append(run_key(actual, configuration(t.vehicle_file, t.esc, t.ces, t.overrides), code))
+        keys.append(run_key(actual, configuration(t.vehicle_file, t.esc, t.ces, t.overrides), code,
+                            (t.run_id, t.campaign, t.maneuver)))
     return keys
 
 
@@ -209,7 +214,8 @@ def regress(dataset, *, baseline=None, jobs: int | None = None, cache_dir=None, 
         notes[r["run_id"]] = r["notes"]
     out = RegressionResult(manifest.name, runs, campaigns, computed=len(results) - hits, cached=hits,
                            notes=notes, code_version=code_version())
-    path = Path(baseline) if baseline else Path(manifest.root) / B.BASELINE_FILE
+    out.default_baseline = Path(manifest.root) / B.BASELINE_FILE
+    path = Path(baseline) if baseline else out.default_baseline
     if baseline or path.is_file():
         stored = B.load(path)
         out.baseline_path = path
