@@ -236,3 +236,15 @@ def test_replay_over_its_own_input_is_refused(tmp_path, capsys, good_run, again)
     err = capsys.readouterr().err
     assert err.startswith(f"trackreplay replay: error: {good_run}") and "would overwrite the input" in err
     assert good_run.read_bytes() == before
+
+
+def test_diagnose_an_esc_run_without_its_caliper_pressures(tmp_path, capsys, good_run):
+    t = np.arange(3000) / 1000.0
+    df = pd.DataFrame({"yaw_rate": np.sin(t), "speed": 20 + t}, index=pd.Index(t, name="time"))
+    esc = write_run(tmp_path / "esc.mcap", df, RunMetadata(run_id="e", source="test-track", parameters={"esc": "thesis"}),
+                    Measurement.ideal())
+    out = tmp_path / "out" / "d.json"
+    assert main(["diagnose", str(good_run), str(esc), "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"trackreplay diagnose: error: {esc}") and "needs its recorded caliper pressures" in err
+    assert "brake_pressure_fl" in err and not out.exists() and not out.parent.exists()

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from plant.vehicle import DEFAULT_VEHICLE, load_vehicle
 from trackreplay import catalog
 from validation.diagnosis.candidates import recalibrations
-from validation.diagnosis.dataset import load_runs, observe
+from validation.diagnosis.dataset import Observation, RunInfo, load_runs, observe
 from validation.diagnosis.evaluate import Evaluator
 from validation.diagnosis.locate import locate, noise_floors
 from validation.diagnosis.pipeline import nominal_findings
@@ -58,3 +59,15 @@ def test_findings_compare_each_recording_with_its_own_replay(interleaved):
     file_order = {f.channel: f.size_sigmas for f in locate(observations, problem.sims_nominal_train
                                                            + problem.sims_nominal_holdout, problem.floors)}
     assert found[YAW_RATE] < 0.7 * file_order[YAW_RATE], (found[YAW_RATE], file_order[YAW_RATE])
+
+
+def test_a_replay_that_diverged_at_once_is_left_out_not_a_crash():
+    t = np.arange(200) / 50.0
+    info = RunInfo("x.mcap", "train", "off", "swd", "ccw", 100.0, 80.0)
+    ob = Observation(info, t, 0.0, 1.0, {YAW_RATE: np.sin(t)}, {}, (0.1, 0.8))
+    half = {YAW_RATE: 0.5 * np.sin(t)}
+    diverged = {YAW_RATE: np.full(t.size, np.nan)}
+    alone = locate([ob], [half], {YAW_RATE: 1e-3})
+    both = locate([ob, ob], [half, diverged], {YAW_RATE: 1e-3})
+    assert [f.size_sigmas for f in both] == pytest.approx([f.size_sigmas for f in alone])
+    assert both[0].numbers["rms_residual"] == pytest.approx(float(np.sqrt(np.mean((0.5 * np.sin(t)) ** 2))))

@@ -215,8 +215,14 @@ def _info(path: Path, split: str, esc) -> RunInfo:
     if esc is None:
         esc = params.get("esc", "off")
     on = esc not in (False, "off", "none", "false", None)
-    if on and not all(catalog.corner("brake_pressure", c) in present for c in catalog.CORNERS):
-        on = True  # closed-loop ESC does not need the recorded pressures
+    missing = [catalog.corner("brake_pressure", c) for c in catalog.CORNERS
+               if catalog.corner("brake_pressure", c) not in present]
+    if on and missing:
+        # An ESC run's motion is replayed from the calipers' recorded pressures (open loop): without
+        # them every replay of it would fail, and the run would count as a misfit in every hypothesis.
+        raise InputError(path, f"a run with ESC on ({esc!r}) needs its recorded caliper pressures; missing "
+                               f"{', '.join(missing)} (give esc = \"off\" in the manifest only if its ESC "
+                               "never braked)")
     return RunInfo(str(path), split, ESC_REPLAY if on else "off", meta.maneuver, meta.direction,
                    meta.amplitude_deg, meta.entry_speed_kmh)
 

@@ -124,6 +124,8 @@ def locate(observations: list[Observation], sims: list[dict], floors: dict[str, 
                 continue
             s = sim[name]
             ok = np.isfinite(s)
+            if ok.sum() <= 2:
+                continue   # the replay diverged at once: nothing to compare (the fit counts it as a misfit)
             r = ob.values[name][ok] - s[ok]
             res.append(r)
             nr.append(nrmse(ob.values[name][ok], s[ok]))
