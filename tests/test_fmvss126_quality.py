@@ -37,3 +37,37 @@ def test_yaw_rate_gap_inside_the_criteria_window_makes_the_run_invalid():
     m = measure_swd(frame, metadata, Measurement.ideal())
     assert not m.valid
     assert any("yaw_rate" in r for r in m.reasons), m.reasons
+
+
+def _with_roll(frame):
+    """The run as a body-fixed accelerometer reads it, with the roll angle that corrects it."""
+    frame = frame.copy()
+    phi = 0.01 * frame["lateral_acceleration"].to_numpy()   # about 0.57 deg per m/s^2
+    frame["lateral_acceleration"] += 9.80665 * np.sin(phi)
+    frame["roll_angle"] = phi
+    return frame
+
+
+def test_a_gap_in_the_roll_angle_that_corrects_a_y_makes_the_run_invalid():
+    frame, metadata, _ = syn.swd_run(150.0, "ccw")
+    frame = _with_roll(frame)
+    body = Measurement(sensor_position_m=(0.0, 0.0, 0.0), accel_frame="body")
+    clean = measure_swd(frame, metadata, body)
+    assert clean.valid, clean.reasons
+    t = frame.index.values
+    frame.loc[(t > 2.3) & (t < 3.3), "roll_angle"] = np.nan   # 1 s inside BOS .. BOS + 1.07 s
+    m = measure_swd(frame, metadata, body)
+    # Bridged, the hole moved the displacement by 0.18 m (3.56 -> 3.74 m) and the run stayed valid.
+    assert not m.valid
+    assert any(r.startswith("data quality: gap on roll_angle") for r in m.reasons), m.reasons
+
+
+def test_a_roll_angle_the_correction_does_not_read_is_not_checked():
+    frame, metadata, _ = syn.swd_run(150.0, "ccw")
+    frame = frame.copy()
+    frame["roll_angle"] = 0.0
+    t = frame.index.values
+    frame.loc[(t > 2.3) & (t < 3.3), "roll_angle"] = np.nan
+    # the recording states a corrected lateral acceleration: the roll angle is not used
+    m = measure_swd(frame, metadata, Measurement.ideal())
+    assert m.valid, m.reasons

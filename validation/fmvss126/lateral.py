@@ -41,6 +41,19 @@ def _rate_and_derivative(sig: S.RunSignals, rate_name: str, acc_name: str, cutof
     return rate, np.gradient(smooth, sig.t)
 
 
+def correction_inputs(sig: S.RunSignals, measurement) -> tuple[str, ...]:
+    """The channels :func:`corrected_lateral_acceleration` reads besides the lateral acceleration
+    (their samples count as much as the criteria channels': a gap or spike in them moves a_y)."""
+    if measurement.accel_frame == "corrected":
+        return ()
+    used = []
+    position = measurement.sensor_position_m
+    if position is not None and any(v != 0.0 for v in position) and sig.has(S.YAW_RATE):
+        used += [S.YAW_RATE, S.YAW_ACCELERATION, S.ROLL_RATE, S.ROLL_ACCELERATION, S.PITCH_RATE]
+    used += [S.ROLL_ANGLE, S.PITCH_ANGLE] if sig.has(S.ROLL_ANGLE) else []
+    return tuple(c for c in used if sig.has(c))
+
+
 def lever_arm_y(r_m, omega, alpha) -> np.ndarray:
     """y component of alpha x r + omega x (omega x r), m/s^2.
 

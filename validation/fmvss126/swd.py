@@ -26,7 +26,7 @@ from trackreplay.units import DEG
 from validation.fmvss126 import criteria, events, validity
 from validation.fmvss126 import signals as S
 from validation.fmvss126.filters import phaseless_butterworth, steering_rate
-from validation.fmvss126.lateral import corrected_lateral_acceleration, lateral_displacement
+from validation.fmvss126.lateral import corrected_lateral_acceleration, correction_inputs, lateral_displacement
 from validation.fmvss126.settings import DEFAULT, Settings
 from validation.fmvss126.zeroing import ZeroingRange, zero, zeroing_range
 
@@ -188,7 +188,8 @@ def measure_swd(frame: pd.DataFrame, metadata, measurement, settings: Settings =
         reasons.append("the steering never reverses and returns to zero: no COS (not a Sine with Dwell?)")
         return done()
 
-    reasons.extend(quality_reasons(frame, metadata, measurement, zr.start, cos + settings.yaw_check_2_s))
+    reasons.extend(quality_reasons(frame, metadata, measurement, zr.start, cos + settings.yaw_check_2_s,
+                                   CRITERIA_CHANNELS + correction_inputs(sig, measurement)))
 
     amplitude = metadata.amplitude_deg
     if amplitude is None:
@@ -242,8 +243,11 @@ def measure_swd(frame: pd.DataFrame, metadata, measurement, settings: Settings =
 CRITERIA_CHANNELS = (S.STEERING, S.YAW_RATE, S.LATERAL_ACCELERATION, S.SPEED)
 
 
-def quality_reasons(frame, metadata, measurement, t0: float, t1: float) -> list[str]:
-    """A gap or spike inside the window the criteria read makes the run invalid (issue 10).
+def quality_reasons(frame, metadata, measurement, t0: float, t1: float,
+                    channels: tuple[str, ...] = CRITERIA_CHANNELS) -> list[str]:
+    """A gap or spike inside the window the criteria read, on a channel they read (``channels``:
+    the criteria channels and the lateral-acceleration correction's inputs), makes the run invalid
+    (issue 10).
 
     Findings stored at import are used when present; otherwise the checks run
     on the frame here. The data are never changed.
@@ -254,7 +258,7 @@ def quality_reasons(frame, metadata, measurement, t0: float, t1: float) -> list[
     if findings is None:
         findings = check_frame(frame.sort_index(), measurement)
     out = []
-    for channel in CRITERIA_CHANNELS:
+    for channel in dict.fromkeys(channels):
         for f in flags_in_window(findings, channel, t0, t1, kinds=("gap", "spike", "rate_limit", "non_finite")):
             out.append(f"data quality: {f.kind} on {channel} at {f.t_start:.3f}-{f.t_end:.3f} s, inside the "
                        f"window the criteria read ({t0:.3f}-{t1:.3f} s): {f.reason}")
