@@ -149,3 +149,28 @@ def test_regress_rejects_a_changed_recording(tiny, tmp_path):
     with pytest.raises(InputError, match="sha256"):
         regress(copy, use_cache=False, progress=None)
     assert main(["regress", str(copy)]) == 2
+
+
+def test_the_regression_judges_the_measured_amplitude_and_direction():
+    from replay.runfile import RunMetadata
+    from validation.regress.evaluate import swd_from_summary
+
+    # an imported run whose metadata states neither: the measurement read them from the steering
+    meta = RunMetadata(run_id="imported", source="test-track", maneuver="swd")
+    d = swd_from_summary({"amplitude_deg": 152.3, "direction": "cw", "valid": True, "ratio_1": 0.2}, meta)
+    assert (d["amplitude_deg"], d["direction"]) == (152.3, "cw")
+    stated = RunMetadata(run_id="r", source="test-track", maneuver="swd", amplitude_deg=150.0, direction="cw")
+    assert swd_from_summary({"valid": True}, stated)["amplitude_deg"] == 150.0
+
+
+def test_the_simulation_does_not_carry_the_recordings_quality_findings():
+    from replay.quality import Finding, findings_from_metadata, findings_to_metadata
+    from replay.runfile import RunMetadata
+    from validation.regress.evaluate import simulation_metadata
+
+    spike = Finding("yaw_rate", "spike", 2.0, 2.0, 0.5, "rad/s", 1, 0.001, "one sample")
+    rec = RunMetadata(run_id="r", source="test-track", maneuver="swd", extra={**findings_to_metadata([spike]), "rig": "A"})
+    assert findings_from_metadata(rec.extra)
+    sim = simulation_metadata(rec, "r/sim")
+    assert (sim.run_id, sim.source, sim.maneuver) == ("r/sim", "simulation", "swd")
+    assert findings_from_metadata(sim.extra) is None and sim.extra["rig"] == "A"

@@ -15,8 +15,9 @@ from typing import Any
 NOT_AVAILABLE = "FMVSS 126 side by side: validation.fmvss126 (measure_swd) is not available"
 
 # Scalar fields of an SwdMeasurement shown side by side (times in run time, s; rates rad/s).
-MEASUREMENT_FIELDS = ("bos_s", "reversal_s", "cos_s", "entry_speed_kmh", "peak_time_s", "peak_yaw_rate",
-                      "yaw_rate_1", "yaw_rate_2", "ratio_1", "ratio_2", "displacement_m", "spin_out")
+MEASUREMENT_FIELDS = ("amplitude_deg", "direction", "bos_s", "reversal_s", "cos_s", "entry_speed_kmh",
+                      "peak_time_s", "peak_yaw_rate", "yaw_rate_1", "yaw_rate_2", "ratio_1", "ratio_2",
+                      "displacement_m", "spin_out")
 
 
 def _module():

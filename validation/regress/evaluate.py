@@ -85,7 +85,9 @@ def swd_record(m) -> dict:
 def swd_from_summary(summary: dict, metadata) -> dict:
     """:func:`swd_record` from the comparison's FMVSS side-by-side summary of the same measurement."""
     d = {k: summary.get(k) for k in SWD_KEEP if k in summary}
-    d.update(run_id=metadata.run_id, amplitude_deg=_num(metadata.amplitude_deg), direction=metadata.direction)
+    # The measured amplitude and direction (from the steering where the metadata has none), as judging reads them.
+    d.update(run_id=metadata.run_id, amplitude_deg=_num(summary.get("amplitude_deg", metadata.amplitude_deg)),
+             direction=summary.get("direction") or metadata.direction)
     for k in SWD_FIELDS + ("reversal_s", "peak_time_s", "yaw_rate_1", "yaw_rate_2"):
         d[k] = _num(summary.get(k))
     d["spin_out"] = bool(summary.get("spin_out", False))
@@ -103,6 +105,15 @@ def sis_record(r) -> dict:
     return d
 
 
+def simulation_metadata(recording, run_id: str):
+    """The recording's metadata for its simulation, without the recording's stored quality findings:
+    they flag the recording's samples, on its clock, not the replay's."""
+    from replay.quality.findings import METADATA_KEY
+
+    extra = {k: v for k, v in (recording.extra or {}).items() if k != METADATA_KEY}
+    return recording.replace(run_id=run_id, source="simulation", extra=extra)
+
+
 def evaluate(task: RunTask) -> dict:
     """Replay, compare and measure one run; the JSON-ready result (see the module docstring)."""
     from validation.compare import LoadedRun, compare
@@ -116,7 +127,7 @@ def evaluate(task: RunTask) -> dict:
     frame = stated_sensor_readings(sim.frame, rec.measurement)
     # The simulation takes the recording's metadata (maneuver, amplitude, direction) and measurement record,
     # so that the comparison and FMVSS 126 process both sides the same way.
-    sim_meta = rec.metadata.replace(run_id=f"{task.run_id}/sim", source="simulation")
+    sim_meta = simulation_metadata(rec.metadata, f"{task.run_id}/sim")
     sim_run = LoadedRun(Path(f"<replay of {task.run_id}>"), sim_meta, frame, rec.measurement)
     result = compare(rec, sim_run).result
     metrics = comparison_metrics(result)
