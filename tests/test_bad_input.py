@@ -248,3 +248,12 @@ def test_diagnose_an_esc_run_without_its_caliper_pressures(tmp_path, capsys, goo
     err = capsys.readouterr().err
     assert err.startswith(f"trackreplay diagnose: error: {esc}") and "needs its recorded caliper pressures" in err
     assert "brake_pressure_fl" in err and not out.exists() and not out.parent.exists()
+
+
+def test_diagnose_without_a_held_out_run(tmp_path, capsys, good_run):
+    second = tmp_path / "second.mcap"
+    second.write_bytes(good_run.read_bytes())
+    out = tmp_path / "out" / "d.json"
+    assert main(["diagnose", str(good_run), str(second), "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "no run in the 'holdout' split" in err and not out.parent.exists()

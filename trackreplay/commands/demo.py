@@ -21,7 +21,8 @@ from pathlib import Path
 DATASETS = Path(__file__).resolve().parents[2] / "datasets"
 DATASET = DATASETS / "expedition-2003-trc"
 SAMPLE = DATASETS / "samples" / "sample_swd.vbo"
-# Sine with Dwell runs at three speeds, both the train and the holdout split (manifest order).
+# Sine with Dwell runs at three speeds, given as files: the diagnosis holds out the second, fifth and
+# eighth in name order (003, 007, 011: one per speed), not the manifest's holdout split.
 DIAGNOSIS_RUNS = ("002-swd-080.0deg-ccw-80kmh", "003-swd-100.0deg-ccw-80kmh", "004-swd-120.0deg-ccw-80kmh",
                   "005-swd-140.0deg-ccw-80kmh", "007-swd-080.0deg-ccw-60kmh", "008-swd-120.0deg-ccw-60kmh",
                   "010-swd-080.0deg-ccw-100kmh", "011-swd-120.0deg-ccw-100kmh")

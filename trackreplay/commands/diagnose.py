@@ -12,7 +12,7 @@ def register(sub) -> None:
                        description="Replay the runs with the nominal model, locate the structured residual, "
                                    "screen and fit the candidate mechanisms and recalibrations, and give a "
                                    "verdict (identified | none | ambiguous | unexplained). Never reads truth.toml.")
-    p.add_argument("inputs", nargs="+", metavar="DATASET|RUN.mcap", help="a dataset folder or recordings")
+    p.add_argument("inputs", nargs="+", metavar="DATASET|RUN.mcap", help="a dataset folder (its manifest says which runs are held out) or recordings (the second, fifth, ... in name order are held out)")
     p.add_argument("--vehicle", default=DEFAULT_VEHICLE, help="nominal vehicle file")
     p.add_argument("--json", dest="json_out", metavar="OUT.json")
     p.add_argument("--report", metavar="OUT.html")

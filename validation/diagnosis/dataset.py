@@ -232,6 +232,11 @@ def _checked(runs: list[RunInfo], where) -> list[RunInfo]:
         raise InputError(where, f"a diagnosis needs at least two runs, got {len(runs)}")
     if not any(r.split == "train" for r in runs):
         raise InputError(where, "no run in the 'train' split")
+    if not any(r.split == "holdout" for r in runs):
+        # A hypothesis is only named when it also improves runs it was not fitted on.
+        raise InputError(where, "no run in the 'holdout' split: a hypothesis is confirmed on held-out runs "
+                                "(give three or more recordings, of which the second, fifth, ... in name order "
+                                "are held out, or a manifest with split = \"holdout\" on some runs)")
     return runs
 
 
