@@ -67,6 +67,10 @@ def test_outputs_json_html_rrd_and_augmented_vehicle(diagnosed, tmp_path):
     assert h["name"] == "body_mount_compliance" and h["kind"] == "mechanism" and h["significant"]
     assert set(h) >= {"params", "ci", "delta_ic", "heldout_nrmse_before", "heldout_nrmse_after"}
     assert doc["hypotheses"][-1]["kind"] == "recalibration"
+    # the recalibration-only entry is that hypothesis; the model's recalibrations, fitted with it, under "model"
+    assert doc["hypotheses"][-1]["factors"] == pytest.approx(dx.problem.recal_factors(dx.baseline.fit.delta))
+    assert doc["model"]["name"] == "body_mount_compliance"
+    assert doc["model"]["recalibrations"] == pytest.approx(report.recalibrated_params(dx, dx.model.fit.delta))
     # the roll finding says the recordings roll more than the model, in phase
     roll = next(f for f in doc["findings"] if f["channel"] == ROLL)
     assert roll["numbers"]["gain"] > 1.05 and abs(roll["numbers"]["phase_deg"]) < 10

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from diagnosis_ci import diagnosed, fitted_params, split_effect, stiffer_front_bar  # noqa: F401 (a fixture)
+from validation.diagnosis import augment
 
 pytestmark = pytest.mark.start_first   # a quarter of make test's time (tests/conftest.py)
 
@@ -30,3 +31,6 @@ def test_overlapping_pair_names_both(diagnosed):
 def test_out_of_library_effect_is_not_confidently_misnamed(diagnosed):
     dx = diagnosed("out_of_library", [stiffer_front_bar()])
     assert dx.verdict in ("unexplained", "ambiguous"), (dx.verdict, dx.reasons)
+    if dx.verdict == "unexplained":   # nor named in the augmented vehicle: it keeps the nominal's mechanisms
+        assert not dx.winners and dx.model is dx.baseline
+        assert set(augment.augmented_vehicle(dx).mechanisms) == set(dx.problem.nominal.mechanisms)

@@ -102,13 +102,13 @@ def found_versus_truth(diagnosis_json: Path, truth_toml: Path) -> str:
             detail = [f"{k} {v:.3g} (true, not found)" for k, v in true_params.items()]
         lines.append(f"{name:28s} {'yes' if name in effects else 'no':>9s} {'yes' if name in named else 'no':>6s}  "
                      + "; ".join(detail))
-    recal = next((h for h in found.get("hypotheses", []) if h.get("kind") == "recalibration"), None)
+    recal = found.get("model", {}).get("recalibrations")   # fitted with the model's mechanisms
     if recal:
         lines += ["", f"{'recalibration':28s} {'found':>10s} {'true':>10s}"]
         # the proving ground scales the tire file's LKY for cornering stiffness: the vehicle's scale is 1 + that
         true_by_key = {("tire.cornering_stiffness_scale" if str(e.get("key", "")).startswith("tire:") else e.get("key")):
                        e.get("value", 1.0 + e.get("relative", 0.0)) for e in truth.get("perturbations", {}).values()}
-        for key, value in recal.get("params", {}).items():
+        for key, value in recal.items():
             ref = true_by_key.get(key)
             lines.append(f"{key:28s} {value:10.4g} {ref if ref is None else f'{ref:10.4g}'}")
     return "\n".join(lines)

@@ -200,6 +200,7 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
                        f"(> {V.EXPLAINED_S2}): it is not named as the explanation")
         for w in winners:
             w.significant = False
+        winners = []   # the model stays the recalibrations: the augmented vehicle names no rejected mechanism
     else:
         verdict = "identified"
         a = winners[0]

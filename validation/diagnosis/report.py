@@ -43,10 +43,17 @@ def hypothesis_json(dx, s) -> dict:
                                   if s.profile is not None else {})}
 
 
+def recalibrated_params(dx, delta) -> dict:
+    """Recalibrated parameter values (SI) of the log factors ``delta``: nominal x factor."""
+    factors = dx.problem.recal_factors(delta)
+    return {rc.key: rc.nominal * factors[rc.name] for rc in dx.problem.recals}
+
+
 def recalibration_json(dx) -> dict:
-    f = dx.model.fit
-    factors = dx.problem.recal_factors(f.delta)
-    params = {rc.key: rc.nominal * factors[rc.name] for rc in dx.problem.recals}
+    """The recalibration-only hypothesis: its own factors and held-out NRMSE (the model's recalibrations,
+    fitted with its mechanisms, are under ``model``)."""
+    factors = dx.problem.recal_factors(dx.baseline.fit.delta)
+    params = recalibrated_params(dx, dx.baseline.fit.delta)
     return {"name": "recalibration", "kind": "recalibration", "mechanisms": [], "params": params,
             "ci": {k: [math.nan, math.nan] for k in params}, "significant": False,
             "delta_ic": 0.0, "heldout_chi2_reduction": dx.baseline.heldout_gain,
@@ -61,6 +68,7 @@ def to_json(dx, augmented_path: str | None) -> dict:
             "hypotheses": hyps,
             "suggested_runs": dx.suggested_runs,
             "augmented_vehicle": augmented_path,
+            "model": {"name": dx.model.fit.name, "recalibrations": recalibrated_params(dx, dx.model.fit.delta)},
             "sentences": sentences(dx),
             "reasons": dx.reasons,
             "noise_floors": dx.problem.floors,
