@@ -52,3 +52,12 @@ def test_no_switched_rows_is_the_plain_step():
     smooth = np.ones(J_true.shape[0], bool)
     assert _step_jacobian(J_true, smooth) is J_true
     assert _step(J_true, r, TRIAL_DAMPING) == pytest.approx(dz_true, rel=2e-3)
+
+
+def test_a_probe_that_diverged_has_no_direction_and_is_not_asked_for():
+    from validation.diagnosis.screen import probe_direction
+
+    base = np.array([1.0, 2.0, np.nan, 4.0])   # a sample the reference has not either stays out
+    assert probe_direction(np.array([1.5, 2.0, np.nan, 3.0]), base) == pytest.approx([0.5, 0.0, 0.0, -1.0])
+    assert np.isnan(probe_direction(np.array([1.5, np.nan, np.nan, 3.0]), base)).tolist() == [False, True, False,
+                                                                                              False]

@@ -71,3 +71,4 @@ def test_a_replay_that_diverged_at_once_is_left_out_not_a_crash():
     both = locate([ob, ob], [half, diverged], {YAW_RATE: 1e-3})
     assert [f.size_sigmas for f in both] == pytest.approx([f.size_sigmas for f in alone])
     assert both[0].numbers["rms_residual"] == pytest.approx(float(np.sqrt(np.mean((0.5 * np.sin(t)) ** 2))))
+

@@ -60,13 +60,13 @@ class Problem:
                 parts.append(np.where(np.isfinite(r), r, DIVERGED_SIGMAS))
         return np.concatenate(parts)
 
-    def sim_vector(self, observations: list[Observation], sims: list[dict]) -> np.ndarray:
-        """Simulated values over the floor (for sensitivities)."""
+    def sim_vector(self, observations: list[Observation], sims: list[dict], diverged: float = 0.0) -> np.ndarray:
+        """Simulated values over the floor (for sensitivities); a diverged (NaN) sample is ``diverged``."""
         parts = []
         for ob, sim in zip(observations, sims):
             for c in self.channels:
                 if c in ob.values:
-                    parts.append(np.nan_to_num(sim[c] / ob.sigma(c, self.floors[c]), nan=0.0))
+                    parts.append(np.nan_to_num(sim[c] / ob.sigma(c, self.floors[c]), nan=diverged))
         return np.concatenate(parts)
 
     def switched_rows(self, observations: list[Observation]) -> np.ndarray:

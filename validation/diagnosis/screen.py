@@ -63,13 +63,19 @@ def screen(problem: Problem, candidates: list[Candidate], residual: np.ndarray) 
     reference = problem.reference_vehicle()
     vehicles = [c.vehicle(reference, c.probe()) for c in candidates]
     out = problem.evaluator.run(vehicles, problem.train)
-    base = problem.sim_vector(problem.train, problem.sims_reference_train)
+    base = problem.sim_vector(problem.train, problem.sims_reference_train, diverged=np.nan)
     screens = []
     for c, sims in zip(candidates, out):
-        d = problem.sim_vector(problem.train, sims) - base
+        d = probe_direction(problem.sim_vector(problem.train, sims, diverged=np.nan), base)
         screens.append(project(problem, c, d, residual, chi2_recal))
     screens.sort(key=lambda s: -s.gain)
     return chi2_recal, screens
+
+
+def probe_direction(probe: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """The probe's output change; NaN where its replay diverged and the reference's did not (it then has
+    no direction: read as 0, a diverged sample made the direction minus the reference, and it projected)."""
+    return np.where(np.isnan(probe) & ~np.isnan(base), np.nan, np.nan_to_num(probe) - np.nan_to_num(base))
 
 
 def project(problem: Problem, c: Candidate, d: np.ndarray, residual: np.ndarray, chi2_ref: float,
