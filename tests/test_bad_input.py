@@ -257,3 +257,18 @@ def test_diagnose_without_a_held_out_run(tmp_path, capsys, good_run):
     assert main(["diagnose", str(good_run), str(second), "--json", str(out)]) == 2
     err = capsys.readouterr().err
     assert "no run in the 'holdout' split" in err and not out.parent.exists()
+
+
+def test_mf4_sample_marked_invalid_by_the_logger(tmp_path, capsys):
+    from asammdf import MDF, Signal
+    src = tmp_path / "invalid.mf4"
+    mdf = MDF(version="4.10")
+    t = np.arange(4) / 10.0
+    # the logger flagged the third sample: its value (5.0) is no measurement, and was imported as one
+    mdf.append([Signal(np.array([0.0, 1.0, 5.0, 2.0]), t, name="yaw_rate", unit="rad/s",
+                       invalidation_bits=np.array([False, False, True, False]))])
+    mdf.save(src, overwrite=True)
+    mdf.close()
+    out = tmp_path / "out" / "run.mcap"
+    err = run_cli(capsys, ["import", str(src), "-o", str(out)], out)
+    assert "1 sample(s) marked invalid by the logger" in err and "t=0.2 s" in err and "channel 'yaw_rate'" in err

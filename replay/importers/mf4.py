@@ -7,8 +7,9 @@ resamples only when asked to, or when signals of different rates are
 appended together; reading never does here). Names and units come from the
 file; with ``--map`` they map to catalog names like CSV columns.
 
-Channels whose samples are not numbers (text, byte arrays, structures) are
-an error unless the map lists them under ``ignore``.
+Channels whose samples are not numbers (text, byte arrays, structures), or
+that hold samples the logger marked invalid (invalidation bits), are an
+error unless the map lists them under ``ignore``.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ def read_mf4(path: str | Path, chmap: ChannelMap | None = None) -> RawTable:
             raise InputError(path, f"time stamp {float(np.abs(t).max())!r} s out of range (int64 ns)", where=place)
         ns = np.round(t * 1e9).astype(np.int64)
         check_time_order(path, ns, lambda i, place=place, t=t: f"{place}, t={float(t[i])!r} s")
+        _check_valid(path, sig, t, place)
         vals = sig.samples.astype(np.float64)
         check_finite(path, vals, place, lambda i, t=t: f"t={float(t[i])!r} s")
         kept.append((sig, place, (ns, vals)))
@@ -73,6 +75,19 @@ def read_mf4(path: str | Path, chmap: ChannelMap | None = None) -> RawTable:
     places = [p for _, p, _ in columns] + [p for _, p, d in kept if d is None]
     return RawTable(path=path, names=names, units=units, time_ns=time_ns, values=values, places=places,
                     metadata=metadata, row_place=row_place)
+
+
+def _check_valid(path: Path, sig, t: np.ndarray, place: str) -> None:
+    """Samples the logger marked invalid (MDF4 invalidation bits) hold no measurement: an error, like a NaN."""
+    bits = getattr(sig, "invalidation_bits", None)
+    if bits is None:
+        return
+    bits = np.asarray(bits, dtype=bool)
+    if bits.any():
+        i = int(np.argmax(bits))
+        raise InputError(path, f"{int(bits.sum())} sample(s) marked invalid by the logger, the first at "
+                               f"t={float(t[i])!r} s; list the channel under 'ignore' in the --map file to leave "
+                               "it out", where=place)
 
 
 def _open(mdf_class, path: Path):
