@@ -96,7 +96,12 @@ def run_ordered(func, items: list, *, workers: int | None = None, label: str = "
     with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
         futures = {pool.submit(func, item): i for i, item in enumerate(items)}
         for fut in as_completed(futures):
-            results[futures[fut]] = fut.result()
+            try:
+                results[futures[fut]] = fut.result()
+            except BaseException:
+                # The first error stops the batch: the jobs not started yet write nothing.
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
             bar.advance()
     return results
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -330,3 +331,20 @@ def test_cli_set_and_window_reach_the_comparison(runs, tmp_path):
     assert doc["window_s"] == [0.2, 1.5]
     assert doc["channels"]["roll_angle"]["corridor_fraction"] == 1.0  # 0.2|phi| inside 0.25|phi|
     assert doc["parameters"]["corridors"]["roll_angle"]["relative"] == 0.25
+
+
+def test_two_simulations_of_one_recording_get_their_own_rrd_files():
+    from types import SimpleNamespace as NS
+
+    from trackreplay.commands.compare import pair_file_names
+
+    def comparison(rec, sim):
+        return NS(result=NS(recording=NS(run_id=rec), simulation=NS(run_id=sim)))
+
+    # the default run id of a replay names the recording and the modes, not the vehicle file
+    comparisons = [comparison("r1", "replay-r1-esc-off-passive")] * 2 + [comparison("r2", "replay-r2-esc-off-passive")]
+    pairs = [NS(sim_path=Path("sims/r1-stiff.mcap")), NS(sim_path=Path("sims/r1-soft.mcap")),
+             NS(sim_path=Path("sims/r2.mcap"))]
+    assert pair_file_names(pairs, comparisons) == ["r1__replay-r1-esc-off-passive__r1-stiff.rrd",
+                                                   "r1__replay-r1-esc-off-passive__r1-soft.rrd",
+                                                   "r2__replay-r2-esc-off-passive.rrd"]

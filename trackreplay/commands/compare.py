@@ -66,6 +66,14 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name)
 
 
+def pair_file_names(pairs, comparisons) -> list[str]:
+    """``REC__SIM.rrd`` of each pair from the run ids; where two pairs would share a name (two
+    simulations of one recording under the default run id), the simulation's file name is added."""
+    names = [f"{_safe(c.result.recording.run_id)}__{_safe(c.result.simulation.run_id)}" for c in comparisons]
+    shared = {n for n in names if names.count(n) > 1}
+    return [f"{n}__{_safe(Path(p.sim_path).stem)}.rrd" if n in shared else f"{n}.rrd" for n, p in zip(names, pairs)]
+
+
 def _print(result) -> None:
     al = result.alignment
     print(f"{result.recording.run_id} vs {result.simulation.run_id}: aligned by {al.method}, "
@@ -118,8 +126,8 @@ def run(args) -> int:
             rerun_view.write_comparison(args.rrd, comparisons[0])
             print(f"wrote {args.rrd}")
         else:
-            for c in comparisons:
-                out = Path(args.rrd) / f"{_safe(c.result.recording.run_id)}__{_safe(c.result.simulation.run_id)}.rrd"
+            for c, name in zip(comparisons, pair_file_names(pairing.pairs, comparisons)):
+                out = Path(args.rrd) / name
                 rerun_view.write_comparison(out, c)
                 print(f"wrote {out}")
     if args.report:
