@@ -101,6 +101,7 @@ class Bus:
                               f"plant steps of {plant.dt} s")
         self.communication_interval_s = n * plant.dt
         self.steps_per_interval = n
+        plant.hold_inputs_for(n)
         self._wire()
         self._signals = MappingProxyType(plant.outputs)
         self._exchanges = 0

@@ -211,6 +211,7 @@ class Plant:
         self._fused_sense = not (self._h_steer or self._h_slip or self._h_tire_forces)
         for attach in self._points["attach"]:
             attach(self)
+        self.hold_inputs_for(1)
         self.reset()
 
     # ------------------------------------------------------------------ build
@@ -448,6 +449,7 @@ class Plant:
         self.inputs[STEERING_WHEEL_ANGLE] = steering_wheel_angle
         self._swa_prev = steering_wheel_angle
         self.steering_wheel_rate = 0.0
+        self._hold_phase = 0
         for buf in (self.steer_compliance, self.brake_pressure, self.brake_pressure_command, self.drive_torque,
                     self.damper_force, self.fx, self.fy, self.mz, self.fx_applied, self.wheel_torque,
                     self.fx_slope):
@@ -483,6 +485,13 @@ class Plant:
 
     # ------------------------------------------------------------------ the step loop
 
+    def hold_inputs_for(self, steps: int) -> None:
+        """The inputs are written every ``steps`` plant steps and held between (the bus's interval): the
+        steering-wheel rate is then the held angle's change over that interval, not 0 within it."""
+        self._hold_steps = int(steps)
+        self._hold_dt = self.dt * self._hold_steps
+        self._hold_phase = 0
+
     def step(self) -> None:
         """Advance one plant step with the current :attr:`inputs`."""
         dt = self.dt
@@ -491,8 +500,10 @@ class Plant:
         # --- actuators: commanded inputs -> actuator states; dampers (passive curve or
         # semi-active command): one compiled call (the damper does not depend on the actuators)
         swa = inputs[STEERING_WHEEL_ANGLE]
-        self.steering_wheel_rate = (swa - self._swa_prev) / dt
-        self._swa_prev = swa
+        if self._hold_phase == 0:   # a new held input: its rate over the interval it is held for
+            self.steering_wheel_rate = (swa - self._swa_prev) / self._hold_dt
+            self._swa_prev = swa
+        self._hold_phase = (self._hold_phase + 1) % self._hold_steps
         r = self.rack_per_hand_wheel * swa
         lim = self.rack_limit
         self.rack_travel_target = lim if r > lim else (-lim if r < -lim else r)

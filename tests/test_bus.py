@@ -96,9 +96,12 @@ def test_zero_order_hold_over_each_interval(plant):
     held = []
     original = plant.step
 
+    rates = []
+
     def spy():
         held.append(plant.inputs["steering_wheel_angle"])
         original()
+        rates.append(plant.steering_wheel_rate)
 
     plant.step = spy
     try:
@@ -113,6 +116,9 @@ def test_zero_order_hold_over_each_interval(plant):
     for k in range(40):
         expected = 1.2 * math.sin(2.0 * math.pi * 0.7 * 0.005 * k)
         assert held[5 * k:5 * k + 5] == [pytest.approx(expected)] * 5
+        # the rate the controllers read is the held angle's over its interval (it was 0 at every exchange)
+        before = 1.2 * math.sin(2.0 * math.pi * 0.7 * 0.005 * (k - 1)) if k else held[0]
+        assert rates[5 * k:5 * k + 5] == [pytest.approx((expected - before) / 0.005)] * 5
     assert bus.time_s == pytest.approx(0.2) and plant.time_s == pytest.approx(0.2)
     assert steer.seen[-1][1] == bus.outputs["yaw_rate"]  # what it saw is what the bus shows
     assert bus.controller_states["steer"]["calls"] == 41.0
