@@ -272,3 +272,25 @@ def test_mf4_sample_marked_invalid_by_the_logger(tmp_path, capsys):
     out = tmp_path / "out" / "run.mcap"
     err = run_cli(capsys, ["import", str(src), "-o", str(out)], out)
     assert "1 sample(s) marked invalid by the logger" in err and "t=0.2 s" in err and "channel 'yaw_rate'" in err
+
+
+def test_a_run_record_without_its_run_id(tmp_path, capsys):
+    from mcap.writer import Writer
+    p = tmp_path / "no-id.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        w.start()
+        w.add_metadata("run", {"source": "simulation"})
+        w.finish()
+    err = run_error(tmp_path, capsys, p, "info")
+    assert "bad metadata" in err and "'run_id'" in err and "record 'run'" in err
+
+
+def test_repair_of_a_run_with_unreadable_repairs_metadata(tmp_path, capsys):
+    t = np.arange(0, 3, 0.01)
+    frame = pd.DataFrame({"yaw_rate": np.sin(t)}, index=pd.Index(t, name="time"))
+    src = write_run(tmp_path / "r.mcap", frame, RunMetadata("r1", "simulation", extra={"repairs": "{not json"}),
+                    Measurement.ideal())
+    out = tmp_path / "out" / "fixed.mcap"
+    err = run_cli(capsys, ["repair", str(src), "-o", str(out), "--despike", "yaw_rate"], out)
+    assert err.startswith(f"trackreplay repair: error: {src}") and "unreadable 'repairs' metadata" in err

@@ -288,3 +288,10 @@ def test_vectorized_frame_writer_matches_per_message_writer(tmp_path):
                 if values:
                     w.add(t, topic, values)
     assert a.read_bytes() == (tmp_path / "b.mcap").read_bytes()
+
+
+def test_a_numpy_float_in_the_metadata_reads_back():
+    meta = RunMetadata("r", "simulation", amplitude_deg=np.float64(80.0), entry_speed_kmh=np.float32(79.5))
+    record = meta.to_record()
+    assert record["amplitude_deg"] == "80.0" and record["entry_speed_kmh"] == "79.5"   # not 'np.float64(80.0)'
+    assert RunMetadata.from_record(record).amplitude_deg == 80.0

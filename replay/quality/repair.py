@@ -175,7 +175,11 @@ def repair_run(src: str | Path, out: str | Path, despike_channels: Sequence[str]
         log = RepairLog(run.sha256, meta.run_id)
     opts = options_for_config(config, options)
     fixed, log = repair_frame(frame, despike_channels, fill, zero_bias_channels, opts, log)
-    steps = repairs_from_metadata(meta.extra) + [log.record()]
+    try:
+        earlier = repairs_from_metadata(meta.extra)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(src, f"unreadable 'repairs' metadata: {exc}", where="record 'run'") from None
+    steps = earlier + [log.record()]
     extra = dict(meta.extra)
     extra[REPAIRS_KEY] = json.dumps(steps, sort_keys=True)
     found = check_frame(fixed, measurement, opts, interpolated=interpolated_spans(steps))

@@ -94,7 +94,7 @@ class RunMetadata:
             if f.name == "parameters":
                 out[f.name] = json.dumps(dict(v), sort_keys=True)
             else:
-                out[f.name] = repr(v) if isinstance(v, float) else str(v)
+                out[f.name] = repr(float(v)) if isinstance(v, float) else str(v)   # a NumPy float reprs as np.float64(...)
         for k, v in sorted(self.extra.items()):
             if k in out:
                 raise ValueError(f"extra metadata key {k!r} shadows a fixed key")
@@ -117,6 +117,10 @@ class RunMetadata:
                 kwargs[k] = json.loads(v)
             else:
                 kwargs[k] = v
+        missing = [f.name for f in known.values() if f.name not in kwargs and f.name != "extra"
+                   and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        if missing:
+            raise KeyError(f"no {', '.join(repr(m) for m in missing)} in the run record")
         return cls(extra=extra, **kwargs)
 
     def replace(self, **changes) -> "RunMetadata":
