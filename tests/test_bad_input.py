@@ -294,3 +294,12 @@ def test_repair_of_a_run_with_unreadable_repairs_metadata(tmp_path, capsys):
     out = tmp_path / "out" / "fixed.mcap"
     err = run_cli(capsys, ["repair", str(src), "-o", str(out), "--despike", "yaw_rate"], out)
     assert err.startswith(f"trackreplay repair: error: {src}") and "unreadable 'repairs' metadata" in err
+
+
+@pytest.mark.parametrize("perturb", ["none", "default"])
+def test_proving_ground_with_a_negative_seed_writes_nothing(tmp_path, capsys, perturb):
+    out = tmp_path / "pg"
+    assert main(["proving-ground", "--campaign", "diagnosis", "-o", str(out), "--seed", "-1",
+                 "--perturb", perturb]) == 2
+    assert "--seed must be a non-negative integer" in capsys.readouterr().err
+    assert not out.exists()

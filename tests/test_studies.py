@@ -212,6 +212,10 @@ def test_parse_amplitudes():
     for bad in ("80:300:0", "300:80:20", "80:300", "abc", "0", "80,-5", "nan"):
         with pytest.raises(ValueError):
             parse_amplitudes(bad)
+    # two amplitudes that round to one run name would write one file over the other
+    with pytest.raises(ValueError, match="80 and 80.04 deg name one run"):
+        parse_amplitudes("80,80.04,120")
+    assert parse_amplitudes("50.8,50.9") == (50.8, 50.9)
 
 
 # --- CES study --------------------------------------------------------------------------------------

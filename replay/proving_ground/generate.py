@@ -244,6 +244,8 @@ def generate_campaign(campaign: str | Sequence[str], out_dir, *, effects: Sequen
                                    "amplitudes; the CLI passes validation.fmvss126's)")
     elif len(names) != 1:
         raise TrackreplayError("a custom run list is one campaign: give one campaign label")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise TrackreplayError(f"--seed must be a non-negative integer, got {seed!r}")
     try:
         k = D.noise_scale(noise)
         perturbations = Perturbations.draw(perturb, seed)

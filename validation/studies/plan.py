@@ -49,7 +49,13 @@ def parse_amplitudes(text: str) -> tuple[float, ...]:
     bad = [v for v in values if not (math.isfinite(v) and 0.0 < v <= 1000.0)]
     if bad:
         raise ValueError(f"amplitude {bad[0]:g} deg out of range (0, 1000]")
-    return tuple(sorted(set(values)))
+    values = tuple(sorted(set(values)))
+    # A run's file and id name its amplitude to 0.1 deg: two that round alike would be one run.
+    for a, b in zip(values, values[1:]):
+        if amplitude_tag(a) == amplitude_tag(b):
+            raise ValueError(f"amplitudes {a:g} and {b:g} deg name one run ({amplitude_tag(a)} deg): "
+                             "give amplitudes at least 0.1 deg apart")
+    return values
 
 
 @dataclass(frozen=True)
