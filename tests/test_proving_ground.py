@@ -276,3 +276,10 @@ def test_datasets_verify_names_a_changed_run(tmp_path, capsys):
     capsys.readouterr()
     assert main(["datasets", "verify", str(copy)]) == 1
     assert f"CHANGED  {load_manifest(copy).runs[3].file}" in capsys.readouterr().out
+
+
+def test_truth_states_the_biases_as_applied(nominal_ds, noisy_ds):
+    # noise none: no bias was applied, and the truth said the unscaled draws
+    quiet = read_truth(nominal_ds.root)["daq"]["campaign_biases"]
+    assert quiet and all(v == 0.0 for v in quiet.values())
+    assert any(v != 0.0 for v in read_truth(noisy_ds.root)["daq"]["campaign_biases"].values())

@@ -317,8 +317,11 @@ def _truth(tv: TestVehicle, perturb, noise, k, seed, stated, jobs, results, orde
         "sensor": {"stated_position_m": [float(v) for v in stated],
                    "true_position_m": [list(p) for p in sorted(positions)],
                    "note": "true = stated + (nominal - test vehicle) sprung CG + sensor_offset effect"},
+        # the biases as applied (scaled by the noise level); each run adds its own part on top
         "daq": {"phases_s": dict(daq_state["phases"]),
-                "campaign_biases": {n: float(v) for n, v in daq_state["biases"].items()}},
+                "campaign_biases": {n: float(v) * k for n, v in daq_state["biases"].items()},
+                "note": "campaign_biases are applied x noise_scale; each run adds 0.5 x the channel's bias "
+                        "level x noise_scale x N(0, 1)"},
         "runs": [{"file": Path(jobs[i].output).relative_to(root).as_posix(),
                   "entry_speed_kmh_driven": results[i].entry_speed_kmh} for i in order],
     }
