@@ -26,6 +26,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal, Mapping
 
+import numpy as np
+
 from trackreplay import params as P
 from trackreplay.errors import ConfigError
 from trackreplay.params import param
@@ -372,16 +374,22 @@ def _check_consistency(v: "_CoreVehicle", file) -> None:
             raise ConfigError(file, "deflection_m must be strictly increasing", where=f"key '{key}.deflection_m'")
         if any(b < a for a, b in zip(s.force_n, s.force_n[1:])):
             raise ConfigError(file, "spring force must not fall with deflection", where=f"key '{key}.force_n'")
+        at_design = float(np.interp(0.0, s.deflection_m, s.force_n))
+        if not s.deflection_m[0] <= 0.0 <= s.deflection_m[-1] or abs(at_design) > 1e-6 * max(map(abs, s.force_n)):
+            # the table is the change from the static force: off (0, 0) it would shift the ride height
+            raise ConfigError(file, f"the spring table is the force change from the design length: it must pass "
+                                    f"through (0 m, 0 N), it gives {at_design:.6g} N at 0 m", where=f"key '{key}.force_n'")
         for branch in ("bump", "rebound"):
             vel = getattr(d, f"{branch}_velocity_m_s")
             frc = getattr(d, f"{branch}_force_n")
             key = f"{axle_name}.damper.{branch}"
+            keys = f"keys '{key}_velocity_m_s', '{key}_force_n'"
             if len(vel) != len(frc) or len(vel) < 2:
-                raise ConfigError(file, "velocity and force tables need the same length (>= 2)", where=f"key '{key}'")
+                raise ConfigError(file, "velocity and force tables need the same length (>= 2)", where=keys)
             if vel[0] != 0.0 or frc[0] != 0.0:
-                raise ConfigError(file, "a damper branch starts at (0 m/s, 0 N)", where=f"key '{key}_velocity_m_s'")
+                raise ConfigError(file, "a damper branch starts at (0 m/s, 0 N)", where=keys)
             if any(b <= a for a, b in zip(vel, vel[1:])) or any(b < a for a, b in zip(frc, frc[1:])):
-                raise ConfigError(file, "velocity must increase and force must not fall", where=f"key '{key}'")
+                raise ConfigError(file, "velocity must increase and force must not fall", where=keys)
     g = v.geometry
     if g.cg_behind_front_axle_m >= g.wheelbase_m:
         raise ConfigError(file, "CG must lie between the axles", where="key 'geometry.cg_behind_front_axle_m'")

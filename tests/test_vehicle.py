@@ -148,11 +148,16 @@ def test_unknown_and_mistyped_keys_are_errors(tmp_path):
 def test_curve_tables_are_checked(tmp_path):
     data = _raw()
     data["rear"]["damper"]["bump_velocity_m_s"] = data["rear"]["damper"]["bump_velocity_m_s"][:-1]
-    with pytest.raises(ConfigError, match=r"rear\.damper\.bump"):
+    with pytest.raises(ConfigError, match=r"rear\.damper\.bump_velocity_m_s', 'rear\.damper\.bump_force_n"):
         load_vehicle(_write(tmp_path, data))
     data = _raw()
     data["front"]["spring"]["deflection_m"][3] = 0.5
     with pytest.raises(ConfigError, match=r"front\.spring\.deflection_m"):
+        load_vehicle(_write(tmp_path, data))
+    # the spring table is the change from the static force: an offset would shift the ride height
+    data = _raw()
+    data["front"]["spring"]["force_n"] = [f + 100.0 for f in data["front"]["spring"]["force_n"]]
+    with pytest.raises(ConfigError, match=r"front\.spring\.force_n'\): .*through \(0 m, 0 N\), it gives 100 N"):
         load_vehicle(_write(tmp_path, data))
 
 
