@@ -71,3 +71,18 @@ def test_a_roll_angle_the_correction_does_not_read_is_not_checked():
     # the recording states a corrected lateral acceleration: the roll angle is not used
     m = measure_swd(frame, metadata, Measurement.ideal())
     assert m.valid, m.reasons
+
+
+def test_a_steering_spike_in_the_sis_regression_window_makes_the_run_invalid():
+    from validation.fmvss126 import measure_sis
+    frame, metadata, _ = syn.sis_run("ccw")
+    clean = measure_sis(frame, metadata, Measurement.ideal())
+    assert clean.valid, clean.reasons
+    frame = frame.copy()
+    # the middle of the 0.1-0.5 g regression window: A came from whatever the spike did to the fit
+    angle = np.abs(frame["steering_wheel_angle"].to_numpy())
+    i = int(np.argmax(angle >= np.radians(20.0)))   # about 0.22 g (A is 26.8 deg at 0.3 g)
+    frame.iloc[i, frame.columns.get_loc("steering_wheel_angle")] += np.radians(300.0)
+    m = measure_sis(frame, metadata, Measurement.ideal())
+    assert not m.valid
+    assert any(r.startswith("data quality: spike on steering_wheel_angle") for r in m.reasons), m.reasons

@@ -27,13 +27,16 @@ import pandas as pd
 from trackreplay.units import DEG, STANDARD_GRAVITY
 from validation.fmvss126 import signals as S
 from validation.fmvss126.filters import phaseless_butterworth, steering_rate
-from validation.fmvss126.lateral import corrected_lateral_acceleration
+from validation.fmvss126.lateral import corrected_lateral_acceleration, correction_inputs
 from validation.fmvss126.settings import DEFAULT, Settings
-from validation.fmvss126.swd import DIRECTION_OF_SIGN, usable
+from validation.fmvss126.swd import DIRECTION_OF_SIGN, quality_reasons, usable
 from validation.fmvss126.zeroing import zero, zeroing_range
 
 SIS_REQUIRED = (S.STEERING, S.LATERAL_ACCELERATION, S.SPEED)
 SIS_OPTIONAL = (S.YAW_RATE,) + S.CORRECTION_CHANNELS
+#: What A is computed from, from the zeroing range to the end of the regression window: a gap or spike
+#: in them there (or in the lateral-acceleration correction's inputs) makes the run invalid.
+SIS_CRITERIA_CHANNELS = SIS_REQUIRED
 SIS_MANEUVERS = ("sis", "unknown")
 
 
@@ -122,6 +125,8 @@ def measure_sis(frame: pd.DataFrame, metadata, measurement, settings: Settings =
     if n < settings.sis_min_samples:
         reasons.append(f"{n} samples in the regression window, fewer than {settings.sis_min_samples}")
         return done()
+    reasons.extend(quality_reasons(frame, metadata, measurement, zr.start, float(t[window][-1]),
+                                   SIS_CRITERIA_CHANNELS + correction_inputs(sig, measurement)))
     x, y = sign * angle[window], ay_g[window]
     slope, intercept = np.polyfit(x, y, 1)
     if slope <= 0.0:
