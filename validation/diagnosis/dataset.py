@@ -232,8 +232,15 @@ def _checked(runs: list[RunInfo], where) -> list[RunInfo]:
         raise InputError(where, f"a diagnosis needs at least two runs, got {len(runs)}")
     if not any(r.split == "train" for r in runs):
         raise InputError(where, "no run in the 'train' split")
+    return runs
+
+
+def with_holdout(runs: list[RunInfo], paths: list[str]) -> list[RunInfo]:
+    """``runs``, refused without a held-out run: a diagnosis names a hypothesis only when it also improves
+    runs it was not fitted on (the steps themselves run on a training set alone)."""
     if not any(r.split == "holdout" for r in runs):
-        # A hypothesis is only named when it also improves runs it was not fitted on.
+        folder = Path(paths[0]) if len(paths) == 1 else None
+        where = folder / "manifest.toml" if folder is not None and (folder / "manifest.toml").is_file() else paths[0]
         raise InputError(where, "no run in the 'holdout' split: a hypothesis is confirmed on held-out runs "
                                 "(give three or more recordings, of which the second, fifth, ... in name order "
                                 "are held out, or a manifest with split = \"holdout\" on some runs)")

@@ -17,7 +17,7 @@ from plant.vehicle import load_vehicle
 from replay.simulate import DEFAULT_VEHICLE
 from validation.diagnosis import verdict as V
 from validation.diagnosis.candidates import mechanism_candidates, recalibrations
-from validation.diagnosis.dataset import load_runs, observe
+from validation.diagnosis.dataset import load_runs, observe, with_holdout
 from validation.diagnosis.evaluate import Evaluator
 from validation.diagnosis.fit import Fit, baseline, fit
 from validation.diagnosis.locate import Finding, locate, noise_floors
@@ -61,7 +61,7 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
     """Diagnose the recordings ``paths`` (a dataset folder or MCAP files) against ``vehicle_file``."""
     say = log or (lambda msg: None)
     t_start = time.perf_counter()
-    runs = load_runs(list(paths))
+    runs = with_holdout(load_runs(list(paths)), list(paths))
     observations = [observe(r) for r in runs]
     train = [o for o in observations if o.info.split == "train"]
     hold = [o for o in observations if o.info.split == "holdout"]
