@@ -240,7 +240,8 @@ def mass_properties(vehicle, wheel_centres: dict, gravity: float) -> MassPropert
     tensor = inertia_tensor(b.chassis) + _point(b.chassis.mass_kg, body_cg - link_cg)
     for m, p in chassis_parts:
         tensor = tensor + _point(m, p - link_cg)
-    # Static loads: moment balance about the rear axle (lateral symmetry assumed).
+    # Static loads: moment balance about the rear axle, then each axle's load split left and right by
+    # the CG's lateral offset over the axle's track (the roll moment balance; 50/50 for a centred CG).
     x_f = float(np.mean([wheel_centres[c][0] for c in ("fl", "fr")]))
     x_r = float(np.mean([wheel_centres[c][0] for c in ("rl", "rr")]))
     front_axle = total * gravity * (cg[0] - x_r) / (x_f - x_r)
@@ -248,7 +249,9 @@ def mass_properties(vehicle, wheel_centres: dict, gravity: float) -> MassPropert
     static_load, static_spring = {}, {}
     for c in CORNERS:
         axle_load = front_axle if c[0] == "f" else rear_axle
-        static_load[c] = 0.5 * axle_load
+        track = wheel_centres[c[0] + "l"][1] - wheel_centres[c[0] + "r"][1]
+        share = 0.5 + (1.0 if c[1] == "l" else -1.0) * float(cg[1]) / track
+        static_load[c] = share * axle_load
         static_spring[c] = static_load[c] - (knuckle_mass[c] + wheel_mass[c]) * gravity
     return MassProperties(
         chassis_mass=float(m_link), chassis_cg=tuple(float(v) for v in link_cg),

@@ -21,7 +21,9 @@ Model (see :mod:`plant.model` for the body structure and why)
 - Chassis floating base; per corner a knuckle on a prismatic travel joint
   (body z) and a wheel on a revolute spin joint; a rack on a prismatic joint
   driven by a position servo from the hand-wheel angle (pinion gain from the
-  hard-point geometry so that the overall ratio is the vehicle file's).
+  hard-point geometry: the overall ratio is the geometry's, 20.09 for the
+  shipped file, whose ``steering.overall_ratio_model`` states the seed's
+  20.11; ``use_ratio = "measured"`` scales it by measured over model).
 - Kinematic curves from the hard points (:mod:`plant.suspension`): road-wheel
   steer (rack and bump steer) and camber feed the tire model; the contact
   point's path gives the jacking/anti-pitch generalised force

@@ -148,7 +148,9 @@ class Axle:
 
 @dataclass(frozen=True)
 class Steering:
-    """Rack-and-pinion steering."""
+    """Rack-and-pinion steering. The plant's overall ratio is the front geometry's (its rack gain);
+    ``overall_ratio_model`` states the model's for the checks, and ``use_ratio = "measured"`` makes it the
+    geometry's x ``overall_ratio_measured / overall_ratio_model``."""
 
     overall_ratio_model: float = param("1", min=5.0, max=40.0)
     overall_ratio_measured: float = param("1", min=5.0, max=40.0)

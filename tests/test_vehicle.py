@@ -209,3 +209,25 @@ def test_hard_points_must_match_the_stated_dimensions(tmp_path):
     data["geometry"]["wheelbase_m"] = 3.1
     with pytest.raises(ConfigError, match="wheelbase"):
         load_vehicle(_write(tmp_path, data))
+
+
+def test_an_off_centre_cg_loads_its_side_and_the_springs_carry_it_at_design_length():
+    from plant.plant import Plant
+
+    centred = Plant(load_vehicle(DEFAULT_VEHICLE))
+    plant = Plant(override(load_vehicle(DEFAULT_VEHICLE), "geometry.cg_lateral_m", "0.1"))   # 10 cm to the left
+    loads, centres = plant.mass.static_wheel_load, plant.wheel_centres
+    total = sum(loads.values())
+    assert total == pytest.approx(sum(centred.mass.static_wheel_load.values()), rel=1e-12)
+    # the roll moment balance: the loads' lateral moment is the weight's, at the CG's offset
+    assert sum(loads[c] * centres[c][1] for c in loads) == pytest.approx(total * 0.1, rel=1e-9)
+    assert loads["fl"] > loads["fr"] and loads["rl"] > loads["rr"]
+    for c in ("fl", "rl"):   # the two axles keep their shares
+        assert loads[c] + loads[c[0] + "r"] == pytest.approx(
+            centred.mass.static_wheel_load[c] + centred.mass.static_wheel_load[c[0] + "r"], rel=1e-12)
+    # Standing 2 s: the springs stay at their design length (measured 0.75 mm at most; 15 mm with a 50/50
+    # split, rolling the body 1.2 deg); what lean is left (0.24 deg) is the tires' (more load, more deflection).
+    plant.reset(entry_speed_mps=0.0)
+    for _ in range(2000):
+        plant.step()
+    assert max(abs(plant.travel[i]) for i in range(4)) < 2e-3
