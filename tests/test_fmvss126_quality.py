@@ -1,6 +1,7 @@
 """FMVSS 126 respects data quality: a gap or spike in a window the criteria read makes a run invalid."""
 
 import numpy as np
+import pandas as pd
 
 from replay.runfile import Measurement
 from validation.fmvss126 import judge, measure_swd
@@ -86,3 +87,22 @@ def test_a_steering_spike_in_the_sis_regression_window_makes_the_run_invalid():
     m = measure_sis(frame, metadata, Measurement.ideal())
     assert not m.valid
     assert any(r.startswith("data quality: spike on steering_wheel_angle") for r in m.reasons), m.reasons
+
+
+def test_a_slower_roll_angle_that_ends_within_its_own_interval_still_corrects_a_y():
+    from validation.fmvss126 import measure_sis
+    frame, metadata, _ = syn.sis_run("ccw")
+    frame = _with_roll(frame)
+    body = Measurement(sensor_position_m=(0.0, 0.0, 0.0), accel_frame="body")
+    at_200_hz = measure_sis(frame, metadata, body)
+    # the roll angle at 100 Hz, its clock 2.5 ms early: its last sample is 7.5 ms before a_y's (a grid step is 5 ms)
+    t = frame.index.to_numpy()
+    roll = frame["roll_angle"].to_numpy()
+    slow = pd.Series(np.interp(t[::2] - 0.0025, t, roll), index=t[::2] - 0.0025)
+    slow = slow[slow.index >= 0.0]
+    mixed = frame.drop(columns="roll_angle").join(slow.rename("roll_angle"), how="outer")
+    mixed.index.name = frame.index.name
+    m = measure_sis(mixed, metadata, body)
+    # It was left out (and the roll correction with it): on the shipped dataset A moved 34.9 -> 30.0 deg.
+    assert not any("roll_angle" in n for n in m.notes), m.notes
+    assert abs(m.a_deg - at_200_hz.a_deg) <= 0.1, (m.a_deg, at_200_hz.a_deg)

@@ -120,6 +120,10 @@ def resample(frame: pd.DataFrame, required: tuple[str, ...], optional: tuple[str
     t = t0 + dt * np.arange(n)
     values = {}
     for name, (tc, xc) in own.items():
-        if name in required or (tc[0] <= t[0] + dt and tc[-1] >= t[-1] - dt):
+        # An optional channel logged slower than the grid may start or end up to one of its own intervals
+        # inside it (a 100 Hz roll angle ends up to 10 ms before a 200 Hz a_y): it covers the run. It was
+        # dropped when that was more than one grid step, and the roll correction with it (A moved 14 %).
+        reach = max(dt, float(np.median(np.diff(tc))))
+        if name in required or (tc[0] <= t[0] + reach and tc[-1] >= t[-1] - reach):
             values[name] = np.interp(t, tc, xc)
     return RunSignals(t, dt, values, tuple(problems))
