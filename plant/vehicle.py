@@ -37,8 +37,10 @@ from plant.kinematics import AxleKinematics
 
 Vec3 = tuple[float, float, float]
 
+#: The folder that holds the toolkit's packages and its bundled ``datasets/``.
+BUNDLED_ROOT = Path(__file__).resolve().parents[1]
 #: The nominal vehicle of the toolkit (the seed thesis's 2003 Ford Expedition).
-DEFAULT_VEHICLE = Path(__file__).resolve().parents[1] / "datasets" / "vehicles" / "expedition-2003.toml"
+DEFAULT_VEHICLE = BUNDLED_ROOT / "datasets" / "vehicles" / "expedition-2003.toml"
 
 
 @dataclass(frozen=True)
@@ -265,12 +267,17 @@ _CORE = tuple(f.name for f in dataclasses.fields(_CoreVehicle))
 def load_vehicle(path: str | Path) -> Vehicle:
     """Load and validate a vehicle file.
 
+    A relative ``path`` is read from the working directory, else from the toolkit's own folder: the
+    bundled ``datasets/vehicles/...`` (the commands' default) works from any directory.
+
     Raises
     ------
     trackreplay.errors.ConfigError
         Missing, unknown, mistyped or out-of-range key (names key and file).
     """
     path = Path(path)
+    if not path.is_absolute() and not path.exists() and (BUNDLED_ROOT / path).is_file():
+        path = BUNDLED_ROOT / path
     data = P.read_toml(path)
     return from_dict(data, file=path, base_dir=str(path.parent.resolve()))
 

@@ -231,3 +231,16 @@ def test_an_off_centre_cg_loads_its_side_and_the_springs_carry_it_at_design_leng
     for _ in range(2000):
         plant.step()
     assert max(abs(plant.travel[i]) for i in range(4)) < 2e-3
+
+
+def test_the_commands_default_vehicle_loads_from_any_directory(tmp_path, monkeypatch):
+    from replay.simulate import DEFAULT_VEHICLE as COMMAND_DEFAULT   # relative: it is what the runs' metadata say
+    from trackreplay.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert load_vehicle(COMMAND_DEFAULT) == load_vehicle(DEFAULT_VEHICLE)
+    # `trackreplay simulate` from elsewhere failed: "datasets/vehicles/expedition-2003.toml: cannot read"
+    out = tmp_path / "swd.mcap"
+    assert main(["simulate", "--maneuver", "swd", "--amplitude", "100", "-o", str(out)]) == 0 and out.is_file()
+    with pytest.raises(ConfigError, match="no-such.toml"):
+        load_vehicle("no-such.toml")
