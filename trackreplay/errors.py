@@ -38,6 +38,14 @@ class InputError(TrackreplayError):
         super().__init__(f"{self.path}{place}: {message}")
 
 
+def refuse_overwrite(source, output, message: str = "the output would overwrite the input file") -> None:
+    """Raise :class:`InputError` (naming ``source``) when ``output`` is ``source`` itself: inputs are never
+    replaced by what was made from them."""
+    src, out = Path(source), Path(output)
+    if out.exists() and src.exists() and out.resolve() == src.resolve():
+        raise InputError(src, message)
+
+
 class ConfigError(InputError):
     """A parameter file (vehicle, controller, maneuver) is invalid; names the key."""
 

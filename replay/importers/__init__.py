@@ -20,7 +20,7 @@ import pandas as pd
 from replay.importers.common import ChannelMap, Converted, convert, load_map
 from replay.runfile import Measurement, RunMetadata, write_run
 from trackreplay import __version__
-from trackreplay.errors import InputError
+from trackreplay.errors import InputError, refuse_overwrite
 
 DATASETS = Path(__file__).resolve().parents[2] / "datasets"
 DEFAULT_MAPS = {"vbo": DATASETS / "maps" / "racelogic_vbox.toml"}
@@ -114,8 +114,7 @@ def read_recording(src: str | Path, options: ImportOptions = ImportOptions()) ->
 def import_recording(src: str | Path, out: str | Path, options: ImportOptions = ImportOptions()) -> Recording:
     """Read ``src`` and write the run file ``out`` (never a partial file)."""
     src, out = Path(src), Path(out)
-    if out.exists() and src.exists() and out.resolve() == src.resolve():
-        raise InputError(src, "the output would overwrite the input file")
+    refuse_overwrite(src, out)
     rec = read_recording(src, options)
     rec = with_quality_findings(rec)
     write_run(out, rec.frame, rec.metadata, rec.measurement, extra_units=rec.extra_units or None)

@@ -30,7 +30,7 @@ from replay.quality.signals import nominal_interval, samples
 from replay.runfile import open_run, write_run
 from replay.runfile.writer import seconds_to_ns
 from trackreplay import catalog
-from trackreplay.errors import InputError, TrackreplayError
+from trackreplay.errors import InputError, TrackreplayError, refuse_overwrite
 
 FILL_METHODS = ("linear", "none")
 
@@ -163,8 +163,7 @@ def repair_run(src: str | Path, out: str | Path, despike_channels: Sequence[str]
     earlier repairs) and its ``quality_findings`` are those of the repaired data.
     """
     src, out = Path(src), Path(out)
-    if out.exists() and out.resolve() == src.resolve():
-        raise InputError(src, "the output would overwrite the source run; repairs always go to a new file")
+    refuse_overwrite(src, out, "the output would overwrite the source run; repairs always go to a new file")
     with open_run(src) as run:
         for name in (*despike_channels, *zero_bias_channels):
             if name not in run.channels:

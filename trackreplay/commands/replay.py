@@ -19,7 +19,7 @@ from pathlib import Path
 from plant.vehicle import DEFAULT_VEHICLE
 from replay.replaying import ESC_MODES, ReplayOptions, replay, replay_again
 from trackreplay.commands.simulate import parse_sets
-from trackreplay.errors import InputError, TrackreplayError
+from trackreplay.errors import TrackreplayError, refuse_overwrite
 
 # Options that --again takes from the replayed run, so they must not be given with it.
 _FROM_RUN = ("vehicle", "esc", "ces", "set", "output_rate", "run_id")
@@ -65,18 +65,11 @@ def run(args) -> int:
                                 accept_quality=args.accept_quality, output_rate_hz=args.output_rate)
     except ValueError as exc:
         raise TrackreplayError(str(exc)) from None
-    _not_over(args.recording, args.output)
+    refuse_overwrite(args.recording, args.output)
     result = replay(args.recording, options, output=args.output, run_id=args.run_id)
     result.write(args.output)
     _report(args.output, result)
     return 0
-
-
-def _not_over(source, output) -> None:
-    """Refuse an output that is its own input: the replay would replace the recording."""
-    src, out = Path(source), Path(output)
-    if out.exists() and src.exists() and out.resolve() == src.resolve():
-        raise InputError(src, "the output would overwrite the input file")
 
 
 def _report(output, result) -> None:
@@ -111,7 +104,7 @@ def _again(args) -> int:
         extra = ([args.recording] if args.recording else []) + given
         raise TrackreplayError(f"--again takes everything from the replayed run; remove {', '.join(extra)}")
     if args.output is not None:
-        _not_over(args.again, args.output)
+        refuse_overwrite(args.again, args.output)
     result = replay_again(args.again)
     original = Path(args.again).read_bytes()
     if args.output is not None:
