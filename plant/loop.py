@@ -30,8 +30,8 @@ import math
 
 from numba import njit
 
-from plant.suspension import (ARB_DISP, ARB_RATIO, CAMBER2, CP_DX, CP_DY, DAMPER_RATIO, N1, N2, SPRING_Q, STEER2,
-                              WC_DY)
+from plant.suspension import (ARB_DISP, ARB_RATIO, CAMBER2, CP_DX, CP_DY, DAMPER_RATIO, KNUCKLE_PITCH, N1, N2,
+                              SPRING_Q, STEER2, WC_DY)
 from plant.tire import mf_forces
 
 # Rows of the per-corner buffer ``buf[row, corner]`` (Plant exposes each as an attribute).
@@ -139,11 +139,14 @@ def corner_forces(buf, b1, cp, R, pos, td, torques, cpar, glob):
         gz = buf[FZ, i]
         # Travel joint: spring + damper, plus the tire force's share along the joint
         # (the force is moved onto the chassis below) and the jacking/anti-pitch term
-        # F . d(r_contact)/dz beyond the joint direction.
+        # F . d(r_contact)/dz beyond the joint direction; the knuckle takes the brake
+        # torque's reaction, which works on its pitch (anti-dive). The wheel's spin is
+        # absolute, so the drive and the road's torques do not (they are the body's).
         cdx, cdy = b1[i, CP_DX], b1[i, CP_DY]
         torques[i] = (gx * (ez0 + ex0 * cdx + ey0 * cdy)
                       + gy * (ez1 + ex1 * cdx + ey1 * cdy)
                       + gz * (ez2 + ex2 * cdx + ey2 * cdy)
+                      - (tb - bd * dw) * b1[i, KNUCKLE_PITCH]
                       - b1[i, SPRING_Q] - buf[DAMPER_FORCE, i] * b1[i, DAMPER_RATIO])
         rx, ry = cp[i, 0] - cgx, cp[i, 1] - cgy
         sfx += gx

@@ -14,7 +14,8 @@ manoeuvre) and which would at least triple the step cost. Instead the loops
 are solved exactly once from the hard points (:mod:`plant.kinematics`) and
 applied through tables (:mod:`plant.suspension`): camber and steer enter the
 tire model, the contact point's path gives the jacking and anti-pitch
-forces on the travel DOF, and the strut motion ratios turn strut forces into
+forces on the travel DOF (with the knuckle's pitch, the brakes' anti-dive),
+and the strut motion ratios turn strut forces into
 wheel forces. One DOF per corner is what the linkage has anyway, so nothing
 is lost but the arms' own rotational inertia.
 

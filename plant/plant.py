@@ -29,7 +29,11 @@ Model (see :mod:`plant.model` for the body structure and why)
   point's path gives the jacking/anti-pitch generalised force
   ``F . d(r_contact)/dz`` on the travel DOF (this is what puts the roll
   centre at its kinematic height); the slip velocity is taken at the same
-  point with the same path, so the tire's power balance is exact.
+  point with the same path, so the tire's power balance is exact. The
+  knuckle reacts the brake torque, and its pitch per travel makes that
+  reaction a travel force too (an outboard brake's anti-dive: the brake
+  force acts along the knuckle-fixed point's path at the patch); the wheel's
+  spin is absolute, so drive and rolling-resistance torques do not.
 - Springs, dampers (strut force times strut motion ratio) and anti-roll bars
   (twist from the two drop links) act as joint forces between knuckle and
   chassis, from the joint positions and velocities.

@@ -10,9 +10,12 @@ tables per corner that the 1 ms loop reads with plain float arithmetic:
   position on the steered axle (a 1-D table on the rear axle);
 - a 1-D table over wheel travel of everything else: the wheel-centre's
   lateral shift from its design position, the contact point's x and y motion per
-  wheel travel (anti-pitch and jacking: the roll centre), the generalised
+  wheel travel (slip velocity and jacking: the roll centre), the generalised
   spring force (static preload included), the damper motion ratio and
-  displacement, and the anti-roll-bar drop-link displacement and ratio.
+  displacement, the anti-roll-bar drop-link displacement and ratio, and the
+  knuckle's pitch per travel (about the spin axis): the brake torque's
+  reaction works on it (an outboard brake's anti-dive, which the contact
+  path alone leaves out).
 
 Generalised forces: the corner's one DOF is the wheel travel ``z`` (+ bump);
 a strut force ``F`` along a strut whose compression is ``s(z)`` acts on it
@@ -34,8 +37,8 @@ from plant import kinematics as K
 from plant.curves import DamperCharacteristic, PiecewiseLinear
 
 # 1-D table layout (per grid point, interleaved).
-WC_DY, CP_DX, CP_DY, SPRING_Q, DAMPER_RATIO, ARB_DISP, ARB_RATIO = range(7)
-N1 = 7
+WC_DY, CP_DX, CP_DY, SPRING_Q, DAMPER_RATIO, ARB_DISP, ARB_RATIO, KNUCKLE_PITCH = range(8)
+N1 = 8
 # 2-D table layout.
 STEER, CAMBER = 0, 1
 N2 = 2
@@ -72,8 +75,11 @@ def _travel_rows(axle: K.AxleKinematics, side: str) -> tuple:
     rows = []
     for i in range(nt):
         t = t_lo + i * FINE_TRAVEL_STEP
+        # The knuckle's pitch (about +y) per travel: the knuckle-fixed point at the patch, R below the
+        # centre, moves -R dtheta/dz further along x than the centre.
+        knuckle_pitch = (v0("wheel_centre_dx", t) - v0("brake_dx", t)) / (v0("wheel_centre_z", t) - v0("contact_z", t))
         geometry = (v0("wheel_centre_y", t) - wc0_y, v0("contact_dx", t), ysign * v0("contact_dy", t),
-                    v0("damper_ratio", t), v0("arb_link_z", t) - arb0, v0("arb_ratio", t))
+                    v0("damper_ratio", t), v0("arb_link_z", t) - arb0, v0("arb_ratio", t), knuckle_pitch)
         rows.append((tuple(float(x) for x in geometry), spring_len0 - v0("spring_length", t), v0("spring_ratio", t)))
     return tuple(rows)
 
@@ -120,7 +126,7 @@ class CornerTables:
         tab1 = []
         for row, s, ratio in _travel_rows(axle_kinematics, side):
             force = (strut_static + spring(s)) * ratio
-            tab1 += (row[0], row[1], row[2], float(force), row[3], row[4], row[5])
+            tab1 += (row[0], row[1], row[2], float(force), row[3], row[4], row[5], row[6])
         nt = len(tab1) // N1
         self.t0, self.t_inv, self.nt, self.tab1 = TRAVEL_RANGE[0], 1.0 / FINE_TRAVEL_STEP, nt, tab1
 
@@ -158,6 +164,7 @@ class CornerTables:
         out[4] = g * tab[a + 4] + f * tab[b + 4]
         out[5] = g * tab[a + 5] + f * tab[b + 5]
         out[6] = g * tab[a + 6] + f * tab[b + 6]
+        out[7] = g * tab[a + 7] + f * tab[b + 7]
 
     def damper_displacement(self, travel: float) -> float:
         """Damper compression from its design length (m) at ``travel`` (outputs only)."""

@@ -113,6 +113,44 @@ def test_braking_deceleration_matches_pressure_to_torque(plant, vehicle):
     assert min(nose_down) > rec[0]["pitch_angle"]  # braking pitches the nose down (+ pitch)
 
 
+def test_braking_anti_dive_takes_its_share_of_the_front_load_transfer(plant):
+    # Outboard brakes: the knuckle reacts the brake torque, so the brake force acts along the path of
+    # the knuckle-fixed point at the patch, which the front geometry moves forward in bump
+    # (brake_dx ~ +0.23 m/m, the vehicle file's anti-dive); the front springs then carry the load
+    # transfer less F_x * brake_dx. The rear's path is near vertical (anti-lift ~ 0). The joint
+    # leans with the pitch: F_x sin(pitch) and F_z's share of the contact path along it are the
+    # rest of the virtual work.
+    from plant import kinematics as K
+    from plant import suspension as S
+
+    plant.reset(entry_speed_mps=V80, speed_hold_until_s=0.0)
+    rec = _run(plant, 3.6, inputs={b: (lambda t: 4e6 if t >= 0.5 else 0.0) for b in BRAKES}, every=10)
+    before = [r for r in rec if 0.3 < r["time"] < 0.45]
+    braking = [r for r in rec if 2.6 < r["time"] < 3.5]  # about one pitch period, averaged
+    row = [0.0] * S.N1
+
+    def mean(rs, key):
+        return float(np.mean([r[key] for r in rs]))
+
+    shares = {}
+    for i, c in enumerate(catalog.CORNERS):
+        q = []
+        for rs in (before, braking):
+            z = mean(rs, catalog.corner("suspension_deflection", c))
+            plant.corners[i].lookup1(z, row)
+            q.append(row[S.SPRING_Q])
+        brake_dx = plant.corners[i].curves.value(K.Q["brake_dx"], z, 0.0)
+        d_fz = mean(braking, catalog.corner("wheel_load_change", c)) - mean(before, catalog.corner("wheel_load_change", c))
+        fx = mean(braking, catalog.corner("tire_force_x", c))
+        fz = mean(braking, catalog.corner("tire_force_z", c))
+        lean = math.sin(mean(braking, "pitch_angle"))
+        expected = d_fz + fx * (brake_dx + lean) - fz * lean * row[S.CP_DX]
+        assert q[1] - q[0] == pytest.approx(expected, abs=0.05 * abs(d_fz)), c
+        shares[c] = (q[1] - q[0]) / d_fz
+    assert 0.25 < shares["fl"] < 0.45 and 0.25 < shares["fr"] < 0.45  # the springs take about a third
+    assert 0.95 < shares["rl"] < 1.1 and 0.95 < shares["rr"] < 1.1
+
+
 def test_locked_wheels_are_stable_and_stop_the_car(plant):
     plant.reset(entry_speed_mps=10.0, speed_hold_until_s=0.0)
     _run(plant, 3.0, inputs={b: (lambda t: 12e6) for b in BRAKES})
