@@ -8,6 +8,11 @@ from validation.fmvss126 import judge, measure_swd
 from validation.fmvss126 import synthetic as syn
 
 
+def _logged(metadata):
+    """The synthetic run as a logged one: its spikes are the logger's (a simulation's are the model's)."""
+    return metadata.replace(source="test-track")
+
+
 def _measure(frame, metadata):
     return judge(measure_swd(frame, metadata, Measurement.ideal()), None, None, 3200.0)
 
@@ -23,7 +28,7 @@ def test_steering_spike_inside_the_criteria_window_makes_the_run_invalid():
     frame = frame.copy()
     i = int(np.searchsorted(frame.index.values, 3.0))  # between BOS and COS
     frame.iloc[i, frame.columns.get_loc("steering_wheel_angle")] += np.radians(27900.0)
-    m = measure_swd(frame, metadata, Measurement.ideal())
+    m = measure_swd(frame, _logged(metadata), Measurement.ideal())
     assert not m.valid
     assert any(r.startswith("data quality") and "steering_wheel_angle" in r for r in m.reasons), m.reasons
     assert judge(m, None, None, 3200.0).pass_stability is None  # invalid: never passed or failed
@@ -84,7 +89,7 @@ def test_a_steering_spike_in_the_sis_regression_window_makes_the_run_invalid():
     angle = np.abs(frame["steering_wheel_angle"].to_numpy())
     i = int(np.argmax(angle >= np.radians(20.0)))   # about 0.22 g (A is 26.8 deg at 0.3 g)
     frame.iloc[i, frame.columns.get_loc("steering_wheel_angle")] += np.radians(300.0)
-    m = measure_sis(frame, metadata, Measurement.ideal())
+    m = measure_sis(frame, _logged(metadata), Measurement.ideal())
     assert not m.valid
     assert any(r.startswith("data quality: spike on steering_wheel_angle") for r in m.reasons), m.reasons
 
@@ -106,3 +111,20 @@ def test_a_slower_roll_angle_that_ends_within_its_own_interval_still_corrects_a_
     # It was left out (and the roll correction with it): on the shipped dataset A moved 34.9 -> 30.0 deg.
     assert not any("roll_angle" in n for n in m.notes), m.notes
     assert abs(m.a_deg - at_200_hz.a_deg) <= 0.1, (m.a_deg, at_200_hz.a_deg)
+
+
+def test_a_sharp_transient_is_a_logger_fault_in_a_recording_and_the_model_s_own_in_a_simulation():
+    # An ESC brake step or release reaches the body's rates within a sample through the anti-dive
+    # geometry; on a noise-free simulated channel the spike statistic reads it as an outlier.
+    frame, metadata, _ = syn.swd_run(120.0, "ccw")
+    frame = frame.copy()
+    i = int(np.searchsorted(frame.index.values, 3.5))   # between BOS and COS + 1.75 s
+    frame.iloc[i, frame.columns.get_loc("yaw_rate")] -= np.radians(5.0)   # above the 1 deg/s floor
+    logged = measure_swd(frame, _logged(metadata), Measurement.ideal())
+    assert not logged.valid
+    assert any(r.startswith("data quality: spike on yaw_rate") for r in logged.reasons), logged.reasons
+    simulated = measure_swd(frame, metadata, Measurement.ideal())
+    assert metadata.source == "simulation" and simulated.valid, simulated.reasons
+    # a gap in a simulation (a replay that stopped) still makes it invalid
+    frame.loc[(frame.index > 4.2) & (frame.index < 4.6), "lateral_acceleration"] = np.nan
+    assert not measure_swd(frame, metadata, Measurement.ideal()).valid

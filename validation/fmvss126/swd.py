@@ -243,6 +243,11 @@ def measure_swd(frame: pd.DataFrame, metadata, measurement, settings: Settings =
 CRITERIA_CHANNELS = (S.STEERING, S.YAW_RATE, S.LATERAL_ACCELERATION, S.SPEED)
 
 
+#: Quality findings that make a run invalid: of a logged run, and of a simulation.
+LOGGED_FAULTS = ("gap", "spike", "rate_limit", "non_finite")
+SIMULATION_FAULTS = ("gap", "rate_limit", "non_finite")
+
+
 def quality_reasons(frame, metadata, measurement, t0: float, t1: float,
                     channels: tuple[str, ...] = CRITERIA_CHANNELS) -> list[str]:
     """A gap or spike inside the window the criteria read, on a channel they read (``channels``:
@@ -250,16 +255,20 @@ def quality_reasons(frame, metadata, measurement, t0: float, t1: float,
     (issue 10).
 
     Findings stored at import are used when present; otherwise the checks run
-    on the frame here. The data are never changed.
+    on the frame here. The data are never changed. A simulation's channels went
+    through no logger: a spike there is the model's own fast transient (an ESC
+    pressure step through the anti-dive geometry reads as one on a noise-free
+    channel), so only its gaps, impossible rates and non-finite samples count.
     """
     from replay.quality import check_frame, findings_from_metadata, flags_in_window
 
     findings = findings_from_metadata(metadata.extra)
     if findings is None:
         findings = check_frame(frame.sort_index(), measurement)
+    kinds = SIMULATION_FAULTS if metadata.source == "simulation" else LOGGED_FAULTS
     out = []
     for channel in dict.fromkeys(channels):
-        for f in flags_in_window(findings, channel, t0, t1, kinds=("gap", "spike", "rate_limit", "non_finite")):
+        for f in flags_in_window(findings, channel, t0, t1, kinds=kinds):
             out.append(f"data quality: {f.kind} on {channel} at {f.t_start:.3f}-{f.t_end:.3f} s, inside the "
                        f"window the criteria read ({t0:.3f}-{t1:.3f} s): {f.reason}")
     return out
