@@ -123,6 +123,21 @@ def test_small_spike_found_by_the_robust_statistic_alone():
     assert "physically impossible" not in found[0].reason
 
 
+def test_spike_on_a_steep_smooth_flank_is_found():
+    """A 2 m/s^2 one-sample glitch on the flank of a smooth, steep a_y (8 m/s^2 in 0.5 s, no noise):
+    the glitch shifts its neighbours' running median by a sample step (up to 0.16 m/s^2), many
+    sigmas of a noise-free channel but below its 0.2 m/s^2 floor; they are not part of it (they
+    made the outlier three samples long, and it was dropped)."""
+    t = np.arange(0.0, 3.0, 0.005)
+    ay = 8.0 * np.clip((t - 1.0) / 0.5, 0.0, 1.0) ** 2
+    frame = pd.DataFrame({AY: ay}, index=pd.Index(t, name="time"))
+    i = int(np.searchsorted(t, 1.4))
+    frame.iloc[i, 0] -= 2.0
+    found = check_frame(frame)
+    assert [(f.kind, f.channel, f.t_start) for f in found] == [(fk.SPIKE, AY, t[i])]
+    assert found[0].size == pytest.approx(-2.0, abs=0.2)
+
+
 def test_steering_sensor_losing_a_turn_is_an_impossible_rate():
     """A multi-turn sensor that jumps 360 deg between two samples: not a spike (it stays), but no hand turns that fast."""
     frame = swd_frame(1)

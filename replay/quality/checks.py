@@ -165,11 +165,11 @@ def spikes(name: str, t: np.ndarray, x: np.ndarray, lim: ChannelLimits, opts: Ch
     for _ in range(MAX_SPIKE_PASSES):
         deviation, z = spike_statistic(t, work, lim, opts)
         candidates = []
-        for i0, i1 in runs(z > opts.spike_threshold):
+        # Neighbours below the floor are not part of the outlier: on a steep, smooth flank the
+        # spike's shift of their running median reads as many sigmas, and would make it too long.
+        for i0, i1 in runs((z > opts.spike_threshold) & (np.abs(deviation) >= min_size)):
             if i1 - i0 + 1 <= opts.spike_max_samples and not flagged[i0:i1 + 1].any():
-                j = i0 + int(np.argmax(z[i0:i1 + 1]))
-                if abs(deviation[j]) >= min_size:
-                    candidates.append((i0, i1, j))
+                candidates.append((i0, i1, i0 + int(np.argmax(z[i0:i1 + 1]))))
         accepted = [c for c in candidates
                     if not any(o is not c and abs(o[2] - c[2]) <= SPIKE_MEDIAN_WINDOW // 2 and z[o[2]] > z[c[2]]
                                for o in candidates)]
