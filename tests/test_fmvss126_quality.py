@@ -28,7 +28,7 @@ def test_steering_spike_inside_the_criteria_window_makes_the_run_invalid():
     frame = frame.copy()
     i = int(np.searchsorted(frame.index.values, 3.0))  # between BOS and COS
     frame.iloc[i, frame.columns.get_loc("steering_wheel_angle")] += np.radians(27900.0)
-    m = measure_swd(frame, _logged(metadata), Measurement.ideal())
+    m = measure_swd(frame, metadata, Measurement.ideal())   # a simulation's steering: the replayed trace
     assert not m.valid
     assert any(r.startswith("data quality") and "steering_wheel_angle" in r for r in m.reasons), m.reasons
     assert judge(m, None, None, 3200.0).pass_stability is None  # invalid: never passed or failed
@@ -89,7 +89,8 @@ def test_a_steering_spike_in_the_sis_regression_window_makes_the_run_invalid():
     angle = np.abs(frame["steering_wheel_angle"].to_numpy())
     i = int(np.argmax(angle >= np.radians(20.0)))   # about 0.22 g (A is 26.8 deg at 0.3 g)
     frame.iloc[i, frame.columns.get_loc("steering_wheel_angle")] += np.radians(300.0)
-    m = measure_sis(frame, _logged(metadata), Measurement.ideal())
+    assert metadata.source == "simulation"   # the replayed steering is the recording's trace: checked
+    m = measure_sis(frame, metadata, Measurement.ideal())
     assert not m.valid
     assert any(r.startswith("data quality: spike on steering_wheel_angle") for r in m.reasons), m.reasons
 

@@ -243,7 +243,7 @@ def measure_swd(frame: pd.DataFrame, metadata, measurement, settings: Settings =
 CRITERIA_CHANNELS = (S.STEERING, S.YAW_RATE, S.LATERAL_ACCELERATION, S.SPEED)
 
 
-#: Quality findings that make a run invalid: of a logged run, and of a simulation.
+#: Quality findings that make a run invalid: of a logged run, and of a simulation's responses.
 LOGGED_FAULTS = ("gap", "spike", "rate_limit", "non_finite")
 SIMULATION_FAULTS = ("gap", "rate_limit", "non_finite")
 
@@ -255,19 +255,22 @@ def quality_reasons(frame, metadata, measurement, t0: float, t1: float,
     (issue 10).
 
     Findings stored at import are used when present; otherwise the checks run
-    on the frame here. The data are never changed. A simulation's channels went
+    on the frame here. The data are never changed. A simulation's responses went
     through no logger: a spike there is the model's own fast transient (an ESC
     pressure step through the anti-dive geometry reads as one on a noise-free
-    channel), so only its gaps, impossible rates and non-finite samples count.
+    channel), so only their gaps, impossible rates and non-finite samples count.
+    Its steering is the replayed input, the recording's own trace (a spike let
+    through with ``--accept-quality`` is still the logger's): checked in full.
     """
     from replay.quality import check_frame, findings_from_metadata, flags_in_window
 
     findings = findings_from_metadata(metadata.extra)
     if findings is None:
         findings = check_frame(frame.sort_index(), measurement)
-    kinds = SIMULATION_FAULTS if metadata.source == "simulation" else LOGGED_FAULTS
+    simulated = metadata.source == "simulation"
     out = []
     for channel in dict.fromkeys(channels):
+        kinds = SIMULATION_FAULTS if simulated and channel != S.STEERING else LOGGED_FAULTS
         for f in flags_in_window(findings, channel, t0, t1, kinds=kinds):
             out.append(f"data quality: {f.kind} on {channel} at {f.t_start:.3f}-{f.t_end:.3f} s, inside the "
                        f"window the criteria read ({t0:.3f}-{t1:.3f} s): {f.reason}")
