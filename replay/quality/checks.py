@@ -165,11 +165,12 @@ def spikes(name: str, t: np.ndarray, x: np.ndarray, lim: ChannelLimits, opts: Ch
     for _ in range(MAX_SPIKE_PASSES):
         deviation, z = spike_statistic(t, work, lim, opts)
         candidates = []
-        # Neighbours below the floor are not part of the outlier: on a steep, smooth flank the
-        # spike's shift of their running median reads as many sigmas, and would make it too long.
-        for i0, i1 in runs((z > opts.spike_threshold) & (np.abs(deviation) >= min_size)):
-            if i1 - i0 + 1 <= opts.spike_max_samples and not flagged[i0:i1 + 1].any():
-                candidates.append((i0, i1, i0 + int(np.argmax(z[i0:i1 + 1]))))
+        for i0, i1 in runs(z > opts.spike_threshold):
+            i0, i1 = _outlier_span(i0, i1, deviation, min_size, opts.spike_max_samples)
+            if i0 >= 0 and not flagged[i0:i1 + 1].any():
+                j = i0 + int(np.argmax(z[i0:i1 + 1]))
+                if abs(deviation[j]) >= min_size:
+                    candidates.append((i0, i1, j))
         accepted = [c for c in candidates
                     if not any(o is not c and abs(o[2] - c[2]) <= SPIKE_MEDIAN_WINDOW // 2 and z[o[2]] > z[c[2]]
                                for o in candidates)]
@@ -189,6 +190,22 @@ def spikes(name: str, t: np.ndarray, x: np.ndarray, lim: ChannelLimits, opts: Ch
                            f"{display(dev, unit)} from the running median "
                            f"({zj:.3g} robust sigmas > {opts.spike_threshold:g})"))
     return out
+
+
+def _outlier_span(i0: int, i1: int, deviation: np.ndarray, min_size: float, max_samples: int) -> tuple[int, int]:
+    """The outlier in the run ``i0..i1`` of samples above the threshold, or (-1, -1).
+
+    A run up to ``max_samples`` long is the outlier. A longer one still holds one when all
+    but up to ``max_samples`` adjacent samples of it are below the floor: on a steep, smooth
+    flank a spike shifts its neighbours' running median by a sample step, many sigmas of a
+    noise-free channel but not a fault. A ring or a decay has more samples above the floor.
+    """
+    if i1 - i0 + 1 <= max_samples:
+        return i0, i1
+    big = i0 + np.flatnonzero(np.abs(deviation[i0:i1 + 1]) >= min_size)
+    if 0 < big.size <= max_samples and big[-1] - big[0] + 1 == big.size:
+        return int(big[0]), int(big[-1])
+    return -1, -1
 
 
 def physical_limits(name: str, t: np.ndarray, x: np.ndarray, lim: ChannelLimits) -> list[Finding]:
