@@ -69,21 +69,23 @@ def _nrmse(rec_t, rec_x, sim_t, sim_x, t_from=1.0):
 def test_null_chain_reproduces_the_nominal_replay_through_the_stated_sensor(nominal_ds):
     """No effects, perturbations or noise: recording = nominal replay seen through the stated sensor (< 1 %).
 
-    The ESC run is replayed from its recorded caliper pressures: closed loop, the model's ESC
-    switches a millisecond apart from the test's on the logged steering, and through the brakes'
-    anti-dive every switch is a step in vertical acceleration (1.6 % NRMSE, against 0.55 % open loop).
+    The ESC run is replayed from its recorded caliper pressures, and closed loop as well: there the
+    model's ESC switches a millisecond apart from the test's on the logged steering, and through the
+    brakes' anti-dive every switch is a step in vertical acceleration (about 1.6 % NRMSE, against
+    0.55 % open loop), so that channel gets 3 % closed loop.
     """
     for run in nominal_ds.runs:
         with open_run(run.path) as r:
             rec, meas = r.to_pandas(), r.measurement
-        esc = "off" if run.esc == "off" else "recorded"
-        res = replay(run.path, ReplayOptions(vehicle_file=str(DEFAULT_VEHICLE), esc=esc))
-        sim = res.simulation.frame
-        t = sim.index.to_numpy() + res.recording.t0
-        stated = stated_sensor_readings(sim, meas)
-        for name in INERTIAL:
-            err = _nrmse(*_samples(rec, name), t, stated[name].to_numpy())
-            assert err < 0.01, f"{run.run_id} {name}: NRMSE {err:.2%} through the stated sensor"
+        for esc in (["off"] if run.esc == "off" else ["recorded", run.esc]):
+            res = replay(run.path, ReplayOptions(vehicle_file=str(DEFAULT_VEHICLE), esc=esc))
+            sim = res.simulation.frame
+            t = sim.index.to_numpy() + res.recording.t0
+            stated = stated_sensor_readings(sim, meas)
+            for name in INERTIAL:
+                bound = 0.03 if esc not in ("off", "recorded") and name == "vertical_acceleration" else 0.01
+                err = _nrmse(*_samples(rec, name), t, stated[name].to_numpy())
+                assert err < bound, f"{run.run_id} {name} (ESC {esc}): NRMSE {err:.2%} through the stated sensor"
         # ... while the ideal CG values do not match the body-fixed accelerometer (gravity, lever arm)
         raw = _nrmse(*_samples(rec, "lateral_acceleration"), t, sim["lateral_acceleration"].to_numpy())
         assert raw > 0.02
