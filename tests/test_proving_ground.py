@@ -291,3 +291,30 @@ def test_truth_states_the_biases_as_applied(nominal_ds, noisy_ds):
     quiet = read_truth(nominal_ds.root)["daq"]["campaign_biases"]
     assert quiet and all(v == 0.0 for v in quiet.values())
     assert any(v != 0.0 for v in read_truth(noisy_ds.root)["daq"]["campaign_biases"].values())
+
+
+def test_a_run_failing_part_way_leaves_no_dataset_and_no_staging(tmp_path):
+    # The second run's plan is refused only when it is driven (its straight running is shorter than
+    # the FMVSS zeroing range), after the first run was written.
+    plans = [RunPlan("swd", "ccw", 80.0, amplitude_deg=100.0, **SHORT),
+             RunPlan("swd", "cw", 80.0, amplitude_deg=100.0, pre_steer_s=0.5, post_steer_s=2.0)]
+    out = tmp_path / "ds"
+    with pytest.raises(ValueError, match="pre_steer_s"):
+        generate_campaign("partial", out, runs=plans, perturb="none", noise="none", seed=1, workers=1,
+                          progress=None, created_at="2025-01-15T00:00:00Z")
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+    # Into an existing dataset directory: what was there stays as it was.
+    out.mkdir()
+    (out / "notes.txt").write_text("kept")
+    with pytest.raises(ValueError, match="pre_steer_s"):
+        generate_campaign("partial", out, runs=plans, perturb="none", noise="none", seed=1, workers=1,
+                          progress=None, created_at="2025-01-15T00:00:00Z")
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["ds"]
+    # A good campaign then lands whole beside it, under the directory's own name.
+    ds = generate_campaign("partial", out, runs=plans[:1], perturb="none", noise="none", seed=1, workers=1,
+                           progress=None, created_at="2025-01-15T00:00:00Z")
+    assert ds.name == "ds" and len(ds.runs) == 1 and ds.runs[0].path.is_file()
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.toml", "notes.txt", "partial", "truth.toml"]
+    assert [p.name for p in tmp_path.iterdir()] == ["ds"]

@@ -71,3 +71,42 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a staging directory next to ``path``; move its contents into ``path`` on success.
+
+    A directory output (a dataset: run files and the manifest that names them) is
+    built whole in the staging directory, so a failure part-way leaves ``path`` as it
+    was. On success the staging directory is renamed to ``path`` when ``path`` is
+    absent or empty; otherwise each file is moved in, those in subdirectories first
+    and the top-level ones (a manifest) last, so an index never names a file not yet
+    in place. The staging directory is removed in every case.
+    """
+    final = Path(path)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(stage, 0o777 & ~umask)  # mkdtemp makes 0700; outputs get the usual mode
+    try:
+        yield stage
+        _publish(stage, final)
+    finally:
+        if stage.exists():
+            import shutil
+
+            shutil.rmtree(stage, ignore_errors=True)
+
+
+def _publish(stage: Path, final: Path) -> None:
+    if not final.exists() or (final.is_dir() and not any(final.iterdir())):
+        os.replace(stage, final)   # rename(2) replaces an empty directory
+        return
+    files = sorted((p for p in stage.rglob("*") if p.is_file()),
+                   key=lambda p: (-len(p.relative_to(stage).parts), str(p)))
+    for src in files:
+        dest = final / src.relative_to(stage)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(src, dest)

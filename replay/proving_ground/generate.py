@@ -42,7 +42,7 @@ from replay.proving_ground.testvehicle import Perturbations, TestVehicle, parse_
 from replay.runfile import Measurement, RunMetadata, write_run
 from replay.runfile.reader import file_sha256
 from trackreplay import __version__
-from trackreplay.errors import TrackreplayError
+from trackreplay.errors import TrackreplayError, atomic_directory
 
 DEFAULT_GVWR_KG = 3266.0  # 7200 lb, a full-size 4x4 SUV door-placard class value [unverified]; < 3500 kg either way
 DEFAULT_SITE = "TRC"      # Transportation Research Center, East Liberty OH (NHTSA VRTC's track; the seed's data)
@@ -232,7 +232,6 @@ def generate_campaign(campaign: str | Sequence[str], out_dir, *, effects: Sequen
     from plant.vehicle import DEFAULT_VEHICLE
 
     from replay.proving_ground.dataset import load_manifest
-    from replay.simulate import created_at as now
 
     names = [campaign] if isinstance(campaign, str) else list(campaign)
     if runs is None:
@@ -253,8 +252,19 @@ def generate_campaign(campaign: str | Sequence[str], out_dir, *, effects: Sequen
         raise TrackreplayError(str(exc)) from None
     vehicle_file = str(Path(vehicle_file or DEFAULT_VEHICLE).resolve())
     test_vehicle = TestVehicle(vehicle_file, parse_effects(effects), perturbations)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    final = Path(out_dir)
+    with atomic_directory(final) as stage:
+        _generate(names, stage, dataset_name or final.resolve().name, vehicle_file,
+                  test_vehicle, runs, swd_series, perturb, noise, k, seed, sensor_position_m, gvwr_kg, site, workers,
+                  progress, created_at)
+    return load_manifest(final)
+
+
+def _generate(names, out: Path, dataset_name: str, vehicle_file: str, test_vehicle: TestVehicle, runs, swd_series,
+              perturb, noise, k, seed, sensor_position_m, gvwr_kg, site, workers, progress, created_at) -> None:
+    """Drive the campaigns into ``out`` (the staging directory) and write its manifest and truth."""
+    from replay.simulate import created_at as now
+
     daq_state = D.DaqChain(noise=k).campaign_state(np.random.default_rng([seed, 1]))
     stamp = created_at or now()
     workers = default_jobs() if workers is None else max(1, int(workers))
@@ -284,12 +294,10 @@ def generate_campaign(campaign: str | Sequence[str], out_dir, *, effects: Sequen
         all_jobs += second
     order = sorted(range(len(all_jobs)), key=lambda i: (names.index(all_jobs[i].campaign), all_jobs[i].index))
     manifest_runs = [_manifest_run(all_jobs[i], results[i], out) for i in order]
-    name = dataset_name or out.resolve().name
-    write_manifest(out, name, vehicle_file, manifest_runs, names,
+    write_manifest(out, dataset_name, vehicle_file, manifest_runs, names,
                    description=f"proving-ground campaign(s) {', '.join(names)} of {Path(vehicle_file).stem}")
     write_truth(out, _truth(test_vehicle, perturb, noise, k, seed, sensor_position_m, all_jobs, results, order,
                             daq_state, out, names))
-    return load_manifest(out)
 
 
 def _manifest_run(job: RunJob, rec: RecordedRun, root: Path) -> ManifestRun:
