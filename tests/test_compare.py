@@ -348,3 +348,19 @@ def test_two_simulations_of_one_recording_get_their_own_rrd_files():
     assert pair_file_names(pairs, comparisons) == ["r1__replay-r1-esc-off-passive__r1-stiff.rrd",
                                                    "r1__replay-r1-esc-off-passive__r1-soft.rrd",
                                                    "r2__replay-r2-esc-off-passive.rrd"]
+
+
+def test_cli_outputs_land_all_or_none(runs, tmp_path, capsys):
+    # The report's place cannot be written (its parent is a file): the JSON asked for before it is
+    # not left behind, and nothing half-written is either.
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("x")
+    out = tmp_path / "cmp.json"
+    assert main(["compare", str(runs["rec"]), str(runs["self"]), "--json", str(out),
+                 "--report", str(blocker / "r.html")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "file.txt/r.html" in err[0] and "cannot write" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]
+    assert main(["compare", str(runs["rec"]), str(runs["self"]), "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["channels"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp.json", "file.txt"]

@@ -110,3 +110,48 @@ def _publish(stage: Path, final: Path) -> None:
         dest = final / src.relative_to(stage)
         dest.parent.mkdir(parents=True, exist_ok=True)
         os.replace(src, dest)
+
+
+@contextlib.contextmanager
+def staged_outputs() -> Iterator:
+    """Several outputs of one command, all or none: ``stage(path)`` gives a temporary path next to
+    ``path`` (a directory with ``directory=True``) to write instead; when the block completes, every
+    one is moved into place, and when it fails, every one is removed (no output written before the
+    failing one is left behind)."""
+    staged: list[tuple[Path, Path, bool]] = []
+
+    def stage(path, directory: bool = False) -> Path:
+        final = Path(path)
+        if final.is_dir() != directory and final.exists():
+            raise InputError(final, "the output must be a directory" if directory else "the output is a directory")
+        try:
+            final.parent.mkdir(parents=True, exist_ok=True)
+            if directory:
+                tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
+            else:
+                fd, name = tempfile.mkstemp(prefix=f".{final.stem}.partial-", suffix=final.suffix, dir=final.parent)
+                os.close(fd)
+                tmp = Path(name)
+        except OSError as exc:
+            raise InputError(final, f"cannot write the output here: {exc.strerror or exc}") from None
+        staged.append((tmp, final, directory))
+        return tmp
+
+    try:
+        yield stage
+        umask = os.umask(0)
+        os.umask(umask)
+        for tmp, final, directory in staged:
+            os.chmod(tmp, (0o777 if directory else 0o666) & ~umask)
+            if directory:
+                _publish(tmp, final)
+            else:
+                os.replace(tmp, final)
+    finally:
+        import shutil
+
+        for tmp, _, directory in staged:
+            if directory:
+                shutil.rmtree(tmp, ignore_errors=True)
+            else:
+                tmp.unlink(missing_ok=True)

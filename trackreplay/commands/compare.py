@@ -4,7 +4,8 @@ REC and SIM are two run files, or two folders whose runs are paired by the
 simulation's metadata link (``replays_run_id``, checked against
 ``replays_sha256`` when given). Prints the alignment and a line per channel
 and per wheel; ``--json``, ``--rrd`` and ``--report`` write the full result.
-All comparisons are computed before anything is written.
+All comparisons are computed before anything is written, and the outputs land all
+or none.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import re
 from pathlib import Path
 
 from trackreplay import params as P
-from trackreplay.errors import ConfigError, InputError
+from trackreplay.errors import ConfigError, InputError, staged_outputs
 from validation.compare import CompareParams, LoadedRun, compare
 from validation.compare.pairing import pair_folders
 from validation.compare.result import write_json
@@ -114,23 +115,27 @@ def run(args) -> int:
               f"{len(pairing.unpaired_simulations)} simulation(s)")
         for u in (*pairing.unpaired_recordings, *pairing.unpaired_simulations):
             print(f"  unpaired {u.path}: {u.reason}")
-    if args.json:
-        if pairing is None:
-            write_json(args.json, comparisons[0].result)
-        else:
-            write_json(args.json, {"pairing": pairing.to_dict(),
-                                   "comparisons": [c.result.to_dict() for c in comparisons]})
-        print(f"wrote {args.json}")
-    if args.rrd:
-        if pairing is None:
-            rerun_view.write_comparison(args.rrd, comparisons[0])
-            print(f"wrote {args.rrd}")
-        else:
-            for c, name in zip(comparisons, pair_file_names(pairing.pairs, comparisons)):
-                out = Path(args.rrd) / name
-                rerun_view.write_comparison(out, c)
-                print(f"wrote {out}")
-    if args.report:
-        report.write_report(args.report, comparisons, pairing)
-        print(f"wrote {args.report}")
+    written = []
+    with staged_outputs() as stage:   # all outputs or none
+        if args.json:
+            if pairing is None:
+                write_json(stage(args.json), comparisons[0].result)
+            else:
+                write_json(stage(args.json), {"pairing": pairing.to_dict(),
+                                              "comparisons": [c.result.to_dict() for c in comparisons]})
+            written.append(args.json)
+        if args.rrd:
+            if pairing is None:
+                rerun_view.write_comparison(stage(args.rrd), comparisons[0])
+                written.append(args.rrd)
+            else:
+                folder = stage(args.rrd, directory=True)
+                for c, name in zip(comparisons, pair_file_names(pairing.pairs, comparisons)):
+                    rerun_view.write_comparison(folder / name, c)
+                    written.append(str(Path(args.rrd) / name))
+        if args.report:
+            report.write_report(stage(args.report), comparisons, pairing)
+            written.append(args.report)
+    for path in written:
+        print(f"wrote {path}")
     return 0

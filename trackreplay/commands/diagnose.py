@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from replay.simulate import DEFAULT_VEHICLE
+from trackreplay.errors import staged_outputs
 
 
 def register(sub) -> None:
@@ -28,15 +29,16 @@ def run(args) -> int:
 
     dx = diagnose(args.inputs, args.vehicle, workers=args.jobs, log=lambda m: print(m, file=sys.stderr))
     source = ", ".join(args.inputs)
-    aug = None
-    if args.output:
-        aug = str(augment.write_augmented(dx, args.output, source))
-    if args.json_out:
-        report.write_json(dx, args.json_out, aug)
-    if args.report:
-        report.write_html(dx, args.report, f"Diagnosis of {source}")
-    if args.rrd:
-        report.write_rrd(dx, args.rrd)
+    aug = str(args.output) if args.output else None
+    with staged_outputs() as stage:   # all outputs or none
+        if args.output:
+            augment.write_augmented(dx, stage(args.output), source)
+        if args.json_out:
+            report.write_json(dx, stage(args.json_out), aug)
+        if args.report:
+            report.write_html(dx, stage(args.report), f"Diagnosis of {source}")
+        if args.rrd:
+            report.write_rrd(dx, stage(args.rrd))
     print(f"verdict: {dx.verdict}")
     for s in report.sentences(dx):
         print(s)
