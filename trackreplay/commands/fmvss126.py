@@ -15,7 +15,7 @@ as recordings; the verdict goes to DIR/fmvss126.json. Same exit codes.
 from __future__ import annotations
 
 from replay.runfile import open_run
-from trackreplay.errors import InputError
+from trackreplay.errors import InputError, staged_outputs
 from validation.fmvss126 import report, run_series
 from validation.fmvss126.procedure import RunData, as_run_data
 
@@ -93,10 +93,13 @@ def run_simulated(args) -> int:
     setup = SimulationSetup(vehicle_file=args.vehicle or DEFAULT_VEHICLE, esc=esc, ces=ces == "on")
     vehicle = load_setup_vehicle(setup)  # a bad vehicle file stops here, before any output
     gvwr = args.gvwr if args.gvwr is not None else getattr(vehicle, "gvwr_kg", None)
-    result = run_procedure(setup, out, gvwr_kg=gvwr)
-    report.write_json(out / RESULT_FILE, result.series)
-    if args.json:
-        report.write_json(args.json, result.series)
+    # The runs and the result land together or not at all (a run failing part-way leaves -o as it was).
+    with staged_outputs() as stage:
+        folder = stage(out, directory=True)
+        result = run_procedure(setup, folder, gvwr_kg=gvwr)
+        report.write_json(folder / RESULT_FILE, result.series)
+        if args.json:
+            report.write_json(stage(args.json), result.series)
     print(report.format_table(result.series))
     print(f"{len(result.sis_files)} SIS and {len(result.swd_files)} Sine with Dwell runs, and {RESULT_FILE}, in {out}")
     return 0 if result.verdict == "pass" else 1
