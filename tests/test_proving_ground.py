@@ -7,6 +7,7 @@ shipped dataset is only read.
 from __future__ import annotations
 
 import math
+import os
 import shutil
 from pathlib import Path
 
@@ -318,3 +319,24 @@ def test_a_run_failing_part_way_leaves_no_dataset_and_no_staging(tmp_path):
     assert ds.name == "ds" and len(ds.runs) == 1 and ds.runs[0].path.is_file()
     assert sorted(p.name for p in out.iterdir()) == ["manifest.toml", "notes.txt", "partial", "truth.toml"]
     assert [p.name for p in tmp_path.iterdir()] == ["ds"]
+
+
+def test_a_campaign_into_the_working_directory_keeps_its_vehicle_path(tmp_path, monkeypatch):
+    # "-o ." stages inside the dataset directory: the manifest's vehicle_file must still be relative to
+    # the dataset, not to the stage (it read one level too high).
+    for folder in ("vehicles", "tires"):
+        shutil.copytree(ROOT / "datasets" / folder, tmp_path / "datasets" / folder)
+    vehicle = tmp_path / "datasets" / "vehicles" / "expedition-2003.toml"
+    here = tmp_path / "datasets" / "mine"
+    here.mkdir()
+    os.chmod(here, 0o2750)
+    before = here.stat()
+    monkeypatch.chdir(here)
+    ds = generate_campaign("cwd", ".", runs=[RunPlan("swd", "ccw", 80.0, amplitude_deg=100.0, **SHORT)],
+                           vehicle_file=str(vehicle), perturb="none", noise="none", seed=1, workers=1,
+                           progress=None, created_at="2025-01-15T00:00:00Z")
+    assert ds.name == "mine"
+    assert 'vehicle_file = "../vehicles/expedition-2003.toml"' in (here / "manifest.toml").read_text()
+    after = here.stat()   # the directory itself is kept, not swapped for a new one
+    assert (after.st_ino, after.st_mode) == (before.st_ino, before.st_mode)
+    assert sorted(p.name for p in here.iterdir()) == ["cwd", "manifest.toml", "truth.toml"]

@@ -73,36 +73,29 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         raise
 
 
-@contextlib.contextmanager
-def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a staging directory next to ``path``; move its contents into ``path`` on success.
-
-    A directory output (a dataset: run files and the manifest that names them) is
-    built whole in the staging directory, so a failure part-way leaves ``path`` as it
-    was. On success the staging directory is renamed to ``path`` when ``path`` is
-    absent or empty; otherwise each file is moved in, those in subdirectories first
-    and the top-level ones (a manifest) last, so an index never names a file not yet
-    in place. The staging directory is removed in every case.
-    """
-    final = Path(path)
+def _made_parents(final: Path) -> list[Path]:
+    """Create ``final``'s missing parents; return the ones made, deepest first (to undo on failure)."""
+    made, p = [], final.parent
+    while not p.exists():
+        made.append(p)
+        p = p.parent
     final.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(stage, 0o777 & ~umask)  # mkdtemp makes 0700; outputs get the usual mode
-    try:
-        yield stage
-        _publish(stage, final)
-    finally:
-        if stage.exists():
-            import shutil
+    return made
 
-            shutil.rmtree(stage, ignore_errors=True)
+
+def _stage_dir(final: Path) -> Path:
+    """A staging directory for the directory output ``final``: inside it when it exists (its own
+    filesystem, mode and owner; a mount point stays one), else beside it."""
+    if final.exists():
+        return Path(tempfile.mkdtemp(prefix=".partial-", dir=final))
+    return Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
 
 
 def _publish(stage: Path, final: Path) -> None:
-    if not final.exists() or (final.is_dir() and not any(final.iterdir())):
-        os.replace(stage, final)   # rename(2) replaces an empty directory
+    """Move the staged directory's contents into ``final``: a rename when ``final`` does not exist;
+    else file by file, those in subdirectories first and the top-level ones (an index) last."""
+    if not final.exists():
+        os.replace(stage, final)
         return
     files = sorted((p for p in stage.rglob("*") if p.is_file()),
                    key=lambda p: (-len(p.relative_to(stage).parts), str(p)))
@@ -113,21 +106,36 @@ def _publish(stage: Path, final: Path) -> None:
 
 
 @contextlib.contextmanager
+def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a staging directory for the directory output ``path``; move its contents in on success.
+
+    A directory output (a dataset: run files and the manifest that names them) is
+    built whole in the staging directory, so a failure part-way leaves ``path`` as it
+    was (parents made for it are removed again). The staging directory is inside
+    ``path`` when it exists, beside it when not (:func:`_stage_dir`), so paths written
+    relative to the dataset root must be made relative to ``path``, not to the stage.
+    """
+    with staged_outputs() as stage:
+        yield stage(path, directory=True)
+
+
+@contextlib.contextmanager
 def staged_outputs() -> Iterator:
     """Several outputs of one command, all or none: ``stage(path)`` gives a temporary path next to
-    ``path`` (a directory with ``directory=True``) to write instead; when the block completes, every
-    one is moved into place, and when it fails, every one is removed (no output written before the
-    failing one is left behind)."""
+    ``path`` (a directory with ``directory=True``, see :func:`_stage_dir`) to write instead; when the
+    block completes, every one is moved into place, and when it fails, every one is removed, and so
+    are the parent directories made for them (no output written before the failing one is left)."""
     staged: list[tuple[Path, Path, bool]] = []
+    made: list[Path] = []
 
     def stage(path, directory: bool = False) -> Path:
-        final = Path(path)
-        if final.is_dir() != directory and final.exists():
+        final = Path(os.path.abspath(path))
+        if final.exists() and final.is_dir() != directory:
             raise InputError(final, "the output must be a directory" if directory else "the output is a directory")
         try:
-            final.parent.mkdir(parents=True, exist_ok=True)
+            made.extend(_made_parents(final))
             if directory:
-                tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
+                tmp = _stage_dir(final)
             else:
                 fd, name = tempfile.mkstemp(prefix=f".{final.stem}.partial-", suffix=final.suffix, dir=final.parent)
                 os.close(fd)
@@ -137,16 +145,20 @@ def staged_outputs() -> Iterator:
         staged.append((tmp, final, directory))
         return tmp
 
+    ok = False
     try:
         yield stage
         umask = os.umask(0)
         os.umask(umask)
         for tmp, final, directory in staged:
-            os.chmod(tmp, (0o777 if directory else 0o666) & ~umask)
             if directory:
+                if not final.exists():
+                    os.chmod(tmp, 0o777 & ~umask)   # mkdtemp makes 0700; a new output gets the usual mode
                 _publish(tmp, final)
             else:
+                os.chmod(tmp, 0o666 & ~umask)
                 os.replace(tmp, final)
+        ok = True
     finally:
         import shutil
 
@@ -155,3 +167,7 @@ def staged_outputs() -> Iterator:
                 shutil.rmtree(tmp, ignore_errors=True)
             else:
                 tmp.unlink(missing_ok=True)
+        if not ok:
+            for p in sorted(set(made), key=lambda p: -len(p.parts)):
+                with contextlib.suppress(OSError):
+                    p.rmdir()   # only if still empty

@@ -110,12 +110,14 @@ def _rel(path: Path, root: Path) -> str:
 
 
 def write_manifest(root, name: str, vehicle_file, runs: list[ManifestRun], campaigns: list[str],
-                   description: str = "") -> Path:
-    """Write ``root/manifest.toml`` (atomically); ``vehicle_file`` is stored relative to ``root``."""
+                   description: str = "", final_root=None) -> Path:
+    """Write ``root/manifest.toml`` (atomically); ``vehicle_file`` is stored relative to ``final_root``
+    (where the dataset will be read from, when ``root`` is a staging directory; default ``root``)."""
     import tomli_w
 
     root = Path(root)
-    doc = {"name": name, "description": description, "vehicle_file": _rel(Path(vehicle_file), root),
+    doc = {"name": name, "description": description,
+           "vehicle_file": _rel(Path(vehicle_file), Path(final_root) if final_root is not None else root),
            "campaigns": list(campaigns), "runs": [r.to_toml() for r in runs]}
     path = root / MANIFEST_FILE
     with atomic_output(path) as tmp:

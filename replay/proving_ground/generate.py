@@ -252,17 +252,18 @@ def generate_campaign(campaign: str | Sequence[str], out_dir, *, effects: Sequen
         raise TrackreplayError(str(exc)) from None
     vehicle_file = str(Path(vehicle_file or DEFAULT_VEHICLE).resolve())
     test_vehicle = TestVehicle(vehicle_file, parse_effects(effects), perturbations)
-    final = Path(out_dir)
+    final = Path(out_dir).resolve()
     with atomic_directory(final) as stage:
-        _generate(names, stage, dataset_name or final.resolve().name, vehicle_file,
+        _generate(names, stage, final, dataset_name or final.resolve().name, vehicle_file,
                   test_vehicle, runs, swd_series, perturb, noise, k, seed, sensor_position_m, gvwr_kg, site, workers,
                   progress, created_at)
     return load_manifest(final)
 
 
-def _generate(names, out: Path, dataset_name: str, vehicle_file: str, test_vehicle: TestVehicle, runs, swd_series,
-              perturb, noise, k, seed, sensor_position_m, gvwr_kg, site, workers, progress, created_at) -> None:
-    """Drive the campaigns into ``out`` (the staging directory) and write its manifest and truth."""
+def _generate(names, out: Path, final: Path, dataset_name: str, vehicle_file: str, test_vehicle: TestVehicle, runs,
+              swd_series, perturb, noise, k, seed, sensor_position_m, gvwr_kg, site, workers, progress,
+              created_at) -> None:
+    """Drive the campaigns into ``out`` (the staging directory of ``final``) and write its manifest and truth."""
     from replay.simulate import created_at as now
 
     daq_state = D.DaqChain(noise=k).campaign_state(np.random.default_rng([seed, 1]))
@@ -295,7 +296,8 @@ def _generate(names, out: Path, dataset_name: str, vehicle_file: str, test_vehic
     order = sorted(range(len(all_jobs)), key=lambda i: (names.index(all_jobs[i].campaign), all_jobs[i].index))
     manifest_runs = [_manifest_run(all_jobs[i], results[i], out) for i in order]
     write_manifest(out, dataset_name, vehicle_file, manifest_runs, names,
-                   description=f"proving-ground campaign(s) {', '.join(names)} of {Path(vehicle_file).stem}")
+                   description=f"proving-ground campaign(s) {', '.join(names)} of {Path(vehicle_file).stem}",
+                   final_root=final)
     write_truth(out, _truth(test_vehicle, perturb, noise, k, seed, sensor_position_m, all_jobs, results, order,
                             daq_state, out, names))
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from replay.simulate import DEFAULT_VEHICLE
 from trackreplay.errors import staged_outputs
@@ -29,7 +30,7 @@ def run(args) -> int:
 
     dx = diagnose(args.inputs, args.vehicle, workers=args.jobs, log=lambda m: print(m, file=sys.stderr))
     source = ", ".join(args.inputs)
-    aug = str(args.output) if args.output else None
+    aug = str(Path(args.output)) if args.output else None
     with staged_outputs() as stage:   # all outputs or none
         if args.output:
             augment.write_augmented(dx, stage(args.output), source)
