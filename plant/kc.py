@@ -29,7 +29,10 @@ Tests (``TESTS``):
 ``steering-ratio``
     Body at design height, hand wheel swept over the seed's -50...300 deg;
     road-wheel angles of both front wheels. Fitted as the seed did:
-    hand-wheel angle = ratio * mean road-wheel angle + offset.
+    hand-wheel angle = ratio * mean road-wheel angle + offset. ``stated_ratio``
+    is the vehicle file's own (``steering.overall_ratio_model``, or
+    ``overall_ratio_measured`` with ``use_ratio = "measured"``): the geometry
+    sets the plant's ratio, and the rig shows whether it meets the statement.
 
 :func:`run_test` returns a :class:`KCResult` with the curve (catalog
 channel names, SI units) and the fitted figures.
@@ -271,6 +274,9 @@ def _steering_ratio(vehicle, points: int) -> KCResult:
         "steering_ratio_fr": _fit(a[:, 2] / DEG, a[:, 0] / DEG)[0],
         "seed_model_ratio": SEED_RANGES["steering-ratio"]["ratio"],
         "seed_measured_ratio": SEED_RANGES["steering-ratio"]["measured_ratio"],
+        # what the vehicle file says the plant's ratio is (use_ratio picks which), to hold the rig against
+        "stated_ratio": (vehicle.steering.overall_ratio_measured if vehicle.steering.use_ratio == "measured"
+                         else vehicle.steering.overall_ratio_model),
     }
     return KCResult("steering-ratio", cols, figures)
 

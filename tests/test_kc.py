@@ -84,7 +84,7 @@ def test_steering_ratio_cli_writes_csv_and_json(tmp_path):
     data = np.array(rows[1:], dtype=float)
     assert data[0, 0] == pytest.approx(-50.0) and data[-1, 0] == pytest.approx(300.0)
     fig = json.loads(js.read_text())["figures"]
-    assert fig["steering_ratio"] == pytest.approx(20.11, abs=0.3)
+    assert fig["steering_ratio"] == pytest.approx(fig["stated_ratio"], abs=0.3) and fig["stated_ratio"] == 20.11
     mean = 0.5 * (data[:, 1] + data[:, 2])
     slope, offset = np.polyfit(mean, data[:, 0], 1)
     assert slope == pytest.approx(fig["steering_ratio"], rel=1e-4)
@@ -100,6 +100,7 @@ def test_measured_ratio_is_selectable(tmp_path):
     v = override(load_vehicle(DEFAULT_VEHICLE), "steering.use_ratio", "measured")
     r = run_test(v, "steering-ratio", points=8)
     assert r.figures["steering_ratio"] == pytest.approx(19.71, abs=0.3)
+    assert r.figures["stated_ratio"] == 19.71   # the file's measured ratio, the one in use
 
 
 def test_cli_reports_bad_vehicle_file_in_one_line(tmp_path, capsys):
