@@ -576,9 +576,16 @@ class CornerCurves:
                 + fu * ((1.0 - fv) * col[k + nr] + fv * col[k + nr + 1]))
 
 
+#: The plant's kinematic tables are solved to this rack travel either way (m); a vehicle's rack stop
+#: must lie within it (:func:`plant.vehicle.load_vehicle` checks): beyond, the plant would read the
+#: tables off their ends, and on the Expedition the inner wheel's loop no longer closes at 0.09 m.
+RACK_TABLE_LIMIT_M = 0.065
+
+
 def build_corner_curves(axle: AxleKinematics, side: Side, corner: str = "",
                         travel_range: tuple[float, float] = (-0.14, 0.18), travel_step: float = 0.01,
-                        rack_range: tuple[float, float] = (-0.065, 0.065), rack_step: float = 0.005) -> CornerCurves:
+                        rack_range: tuple[float, float] = (-RACK_TABLE_LIMIT_M, RACK_TABLE_LIMIT_M),
+                        rack_step: float = 0.005) -> CornerCurves:
     """Tabulate a corner's kinematics for the plant.
 
     Parameters

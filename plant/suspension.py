@@ -47,7 +47,7 @@ STEER2, CAMBER2 = N1, N1 + 1
 NBUF = N1 + 2
 
 TRAVEL_RANGE = (-0.14, 0.18)  # m; covers the K&C sweeps and the bump stops with margin
-RACK_RANGE = (-0.065, 0.065)  # m; about +-470 deg of hand wheel (kinematics.build_corner_curves)
+RACK_RANGE = (-K.RACK_TABLE_LIMIT_M, K.RACK_TABLE_LIMIT_M)  # m; about +-470 deg of hand wheel
 KIN_TRAVEL_STEP = 0.01  # m, loop-closure grid
 KIN_RACK_STEP = 0.005  # m
 FINE_TRAVEL_STEP = 0.002  # m, 1-D force table grid (resolves the bump-stop kinks)

@@ -33,7 +33,7 @@ from trackreplay.errors import ConfigError
 from trackreplay.params import param
 
 from plant import hooks
-from plant.kinematics import AxleKinematics
+from plant.kinematics import RACK_TABLE_LIMIT_M, AxleKinematics
 
 Vec3 = tuple[float, float, float]
 
@@ -373,6 +373,10 @@ def _check_bodies(bodies: Bodies, file) -> None:
 
 def _check_consistency(v: "_CoreVehicle", file) -> None:
     _check_bodies(v.bodies, file)
+    if v.steering.rack_travel_limit_m > RACK_TABLE_LIMIT_M + 1e-12:
+        raise ConfigError(file, f"rack stop {v.steering.rack_travel_limit_m} m is beyond the plant's kinematic "
+                          f"tables (solved to +-{RACK_TABLE_LIMIT_M} m of rack travel)",
+                          where="key 'steering.rack_travel_limit_m'")
     for axle_name in ("front", "rear"):
         axle = getattr(v, axle_name)
         s, d = axle.spring, axle.damper

@@ -211,6 +211,15 @@ def test_hard_points_must_match_the_stated_dimensions(tmp_path):
         load_vehicle(_write(tmp_path, data))
 
 
+def test_a_rack_stop_beyond_the_kinematic_tables_is_an_error(tmp_path):
+    # The plant would read its steering tables off their ends (on this geometry the inner wheel's
+    # loop cannot close at 0.09 m of rack travel).
+    data = _raw()
+    data["steering"]["rack_travel_limit_m"] = 0.09
+    with pytest.raises(ConfigError, match=r"steering\.rack_travel_limit_m.*beyond the plant's kinematic tables"):
+        load_vehicle(_write(tmp_path, data))
+
+
 def test_an_off_centre_cg_loads_its_side_and_the_springs_carry_it_at_design_length():
     from plant.plant import Plant
 
