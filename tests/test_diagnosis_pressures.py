@@ -91,3 +91,77 @@ def test_a_motion_column_completed_by_its_pressure_replay_is_the_whole_forward_d
     assert np.abs(whole[pressures]).max() > 1.0   # a 1 % higher CG moves the modelled pressures
     assert np.array_equal(completed[:, 0], whole)
     assert np.array_equal(motion[~pressures], completed[~pressures])
+
+
+def test_measurement_variants_share_one_replay_and_read_as_if_each_were_replayed(esc_run):
+    """Vehicles that differ in measurement mechanisms alone (the sensor's position, lag) are one
+    replay per run, seen through each one's instrument: to the bit what a replay of each gives."""
+    from validation.diagnosis.candidates import mechanism_candidates
+
+    ob, _, _ = esc_run
+    nominal = load_vehicle(DEFAULT_VEHICLE)
+    library = {c.name: c for c in mechanism_candidates(nominal)}
+    variants = [library[n].vehicle(nominal, library[n].probe()) for n in ("sensor_offset", "sensor_lag")]
+    with Evaluator(workers=1) as ev:
+        together = ev.run([nominal] + variants, [ob])
+        assert ev.count == 1
+        alone = [ev.run([v], [ob])[0][0] for v in variants]
+    for shared, own in zip(together[1:], alone):
+        assert set(shared[0]) == set(own) == set(ob.values)
+        for c in own:
+            assert np.array_equal(shared[0][c], own[c], equal_nan=True), c
+    # ... and each is its own instrument's reading: the lever arm and the lag move a_y
+    ay = catalog.get("lateral_acceleration").name
+    for shared in together[1:]:
+        assert np.nanmax(np.abs(shared[0][ay] - together[0][0][ay])) > 0.05
+
+
+def test_a_measurement_column_rides_along_with_its_centre(esc_run):
+    """A measurement variable's forward difference needs no replay of its own: the fit's Jacobian and
+    its completion are then the same, to the bit, as those of a model that replays the column."""
+    import math
+
+    from validation.diagnosis.candidates import mechanism_candidates
+    from validation.diagnosis.fit import MECH_FD_STEP, RECAL_FD_STEP, _Model
+
+    ob, floors, _ = esc_run
+    nominal = load_vehicle(DEFAULT_VEHICLE)
+    offset = next(c for c in mechanism_candidates(nominal) if c.name == "sensor_offset")
+    cg = [rc for rc in recalibrations(nominal) if rc.name == "cg_height"]
+    steps = np.array([MECH_FD_STEP * abs(offset.main.typical), math.log1p(RECAL_FD_STEP)])
+    upper = np.array([offset.main.upper, 1.0])
+    z = np.array([offset.main.typical, 0.0])
+    with Evaluator(workers=1) as ev:
+        problem = Problem([ob], [], floors, nominal, ev, cg)
+        columns = []
+        for riding in (True, False):
+            model = _Model(problem, [offset], list(offset.variables), *((steps, upper) if riding else ()))
+            r, _ = model.evaluate([z])[0]
+            before = ev.count
+            J = model.completed(model.jacobian(z, r, steps, upper))
+            columns.append(J)
+            replays = ev.count - before
+            # riding along: the cg column's motion and pressures; else the offset's two as well
+            assert replays == (2 if riding else 4), (riding, replays)
+            assert model.count == (1 + 2 if riding else 1 + 4)
+    assert np.array_equal(columns[0], columns[1])
+    assert np.abs(columns[0][:, 0]).max() > 1.0
+
+
+def test_the_baseline_starts_from_the_nominal_replays(esc_run):
+    """The recalibration-only fit's first point is the nominal vehicle, already replayed when the
+    problem was prepared: it is not replayed again, and a replay would give the same bits."""
+    from validation.diagnosis.fit import _Model
+
+    ob, floors, _ = esc_run
+    nominal = load_vehicle(DEFAULT_VEHICLE)
+    with Evaluator(workers=1) as ev:
+        problem = Problem([ob], [], floors, nominal, ev, recalibrations(nominal))
+        problem.prepare()
+        before = ev.count
+        r, sims = _Model(problem, [], []).evaluate([problem.delta_ref])[0]
+        assert ev.count == before
+        again = ev.run([problem.recalibrated(nominal, problem.delta_ref)], [ob])[0][0]
+    assert sims[0] is problem.sims_nominal_train[0]
+    for c, x in again.items():
+        assert np.array_equal(x, sims[0][c], equal_nan=True), c

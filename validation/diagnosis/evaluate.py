@@ -8,7 +8,8 @@ would have logged them (:mod:`.sensor`: stated sensor position and frame, the
 hypothesis's measurement mechanisms, the stated latencies), zeroed like the
 recording (:data:`~validation.diagnosis.dataset.ZEROED_CHANNELS`), on the
 recording's comparison base (no files). Jobs cross process boundaries as plain data
-(the vehicle as its TOML dict).
+(the vehicle as its TOML dict). Vehicles of one batch that differ in measurement
+mechanisms alone are one replay per run, seen through each one's instrument.
 
 A replay that diverges (a candidate at an extreme value can spin the car) returns
 NaN: the fit treats it as a very poor fit, not as an error.
@@ -68,6 +69,8 @@ class ReplayJob:
     sample_times: dict | None = None     # channel -> the recording's own sample times (s) over the base
     pressure_delay_s: float = 0.0        # the recorded caliper pressures read this much later (motion only)
     part: str = "all"                    # one of PARTS
+    variants: tuple = ()                 # more vehicles (as data) that differ from ``vehicle`` in measurement
+                                         # mechanisms alone: one replay, seen through each one's instrument
 
 
 def replay_frame(path: str, esc: str, vehicle, vehicle_file: str = DEFAULT_VEHICLE,
@@ -125,25 +128,36 @@ def caliper_pressures(rec, measurement, quiet: tuple, delay_s: float = 0.0) -> d
 def replay_on_base(job: ReplayJob) -> dict:
     """Simulated values of the channels :func:`returned_channels` names on ``job.times`` (recording
     time); NaN on divergence."""
+    return replay_variants(job)[0]
+
+
+def replay_variants(job: ReplayJob) -> list[dict]:
+    """:func:`replay_on_base` of ``job.vehicle`` and of each of ``job.variants``, from one replay: a
+    measurement mechanism acts on what the instrument reads, not on the plant (:mod:`.sensor`)."""
     from plant.vehicle import from_dict
 
     times = np.asarray(job.times, dtype=float)
     returned = returned_channels(job)
     try:
-        vehicle, measured = measurement_mechanisms(from_dict(job.vehicle, base_dir=job.base_dir))
+        seen_by = [measurement_mechanisms(from_dict(data, base_dir=job.base_dir)) for data in (job.vehicle,) + job.variants]
+        vehicle = seen_by[0][0]
         if job.esc == "off":
-            return _logged(_simulated(job, "off", vehicle, measured), job, returned)
+            return _seen_each(_simulated(job, "off", vehicle), job, seen_by, returned)
         # An ESC run: the motion from the recorded caliper pressures (open loop, so the
         # comparison tests the vehicle and not where the model's ESC crosses its thresholds:
         # a 1 ms earlier switch moves the whole run), the pressures from the model's ESC.
         motion = [c for c in returned if c not in SWITCHED_CHANNELS]
         pressures = [c for c in returned if c in SWITCHED_CHANNELS]
-        out = _logged(_simulated(job, "recorded", without_hydraulics(vehicle), measured), job, motion) if motion else {}
+        out = [{} for _ in seen_by]
+        if motion:
+            for o, m in zip(out, _seen_each(_simulated(job, "recorded", without_hydraulics(vehicle)), job, seen_by, motion)):
+                o.update(m)
         if pressures:
-            out.update(_logged(_simulated(job, job.esc, vehicle, measured, pressures), job, pressures))
+            for o, m in zip(out, _seen_each(_simulated(job, job.esc, vehicle, pressures), job, seen_by, pressures)):
+                o.update(m)
         return out
     except (TrackreplayError, RuntimeError, ValueError, FloatingPointError):
-        return {c: np.full(times.size, np.nan) for c in returned}
+        return [{c: np.full(times.size, np.nan) for c in returned} for _ in (job.vehicle,) + job.variants]
 
 
 def returned_channels(job: ReplayJob) -> tuple:
@@ -161,16 +175,24 @@ def without_hydraulics(vehicle):
     return without_mechanisms(vehicle, PRESSURE_PATH_MECHANISMS)
 
 
-def _simulated(job: ReplayJob, esc: str, vehicle, measured, switched: list | None = None):
-    """The replay's frame as the hypothesised sensor reads it; ``switched``: log only these, every step."""
+def _simulated(job: ReplayJob, esc: str, vehicle, switched: list | None = None):
+    """The replay's ideal frame and its ``t0``; ``switched``: log only these, every step."""
     record = tuple(switched) if switched else tuple(dict.fromkeys(job.channels + SENSOR_INPUTS))
     rate = SWITCHED_OUTPUT_RATE_HZ if switched else OUTPUT_RATE_HZ
-    frame, t0 = replay_frame(job.path, esc, vehicle, entry_speed_mps=job.entry_speed_mps, record=record,
-                             measurement=job.measurement, quiet=job.quiet, output_rate_hz=rate,
-                             pressure_delay_s=job.pressure_delay_s if esc == "recorded" else 0.0)
-    if job.measurement is not None:
-        frame = seen(frame, job.measurement, measured, road_gravity_of(vehicle))
-    return frame, t0
+    return replay_frame(job.path, esc, vehicle, entry_speed_mps=job.entry_speed_mps, record=record,
+                        measurement=job.measurement, quiet=job.quiet, output_rate_hz=rate,
+                        pressure_delay_s=job.pressure_delay_s if esc == "recorded" else 0.0)
+
+
+def _seen_each(simulated, job: ReplayJob, seen_by, channels) -> list[dict]:
+    """The simulated ``channels`` logged on the base as each hypothesised sensor of ``seen_by``
+    (``(vehicle, measurement mechanisms)`` pairs) reads them."""
+    frame, t0 = simulated
+    out = []
+    for vehicle, measured in seen_by:
+        read = seen(frame, job.measurement, measured, road_gravity_of(vehicle)) if job.measurement is not None else frame
+        out.append(_logged((read, t0), job, channels))
+    return out
 
 
 def _logged(simulated, job: ReplayJob, channels) -> dict:
@@ -247,25 +269,46 @@ class Evaluator:
         parts = [parts] * len(vehicles) if isinstance(parts, str) else list(parts)
         if len(parts) != len(vehicles) or not set(parts) <= set(PARTS):
             raise ValueError(f"parts must be one of {PARTS}, or one per vehicle: {parts!r}")
+        groups = _plant_groups(vehicles, parts)
         jobs = []
-        for v, part in zip(vehicles, parts):
-            data = to_dict(v)
+        for members in groups:
+            v, part = vehicles[members[0]], parts[members[0]]
+            data = [to_dict(vehicles[i]) for i in members]
             for ob, delay in zip(observations, delays):
-                jobs.append(ReplayJob(ob.info.path, ob.info.esc, data, v.base_dir, ob.t0,
+                jobs.append(ReplayJob(ob.info.path, ob.info.esc, data[0], v.base_dir, ob.t0,
                                       tuple(ob.t.tolist()), tuple(ob.values), ob.measurement,
-                                      ob.entry_speed_mps, tuple(ob.quiet), ob.sample_times(), float(delay), part))
+                                      ob.entry_speed_mps, tuple(ob.quiet), ob.sample_times(), float(delay), part,
+                                      tuple(data[1:])))
         self.count += len(jobs)
         if self._pool is None:
-            flat = [replay_on_base(j) for j in jobs]
+            flat = [replay_variants(j) for j in jobs]
         else:
             # Longest first: a batch then ends on short replays, not on an ESC run's two while the
             # other workers idle (the results are the same in any order).
             order = sorted(range(len(jobs)), key=lambda i: -_expected_cost(jobs[i]))
             flat = [None] * len(jobs)
-            for i, out in zip(order, self._pool.map(replay_on_base, [jobs[i] for i in order])):
+            for i, out in zip(order, self._pool.map(replay_variants, [jobs[i] for i in order])):
                 flat[i] = out
         n = len(observations)
-        return [flat[i * n:(i + 1) * n] for i in range(len(vehicles))]
+        result = [None] * len(vehicles)
+        for g, members in enumerate(groups):
+            for m, i in enumerate(members):
+                result[i] = [flat[g * n + j][m] for j in range(n)]
+        return result
+
+
+def _plant_groups(vehicles: list, parts: list[str]) -> list[list[int]]:
+    """Indices of ``vehicles`` grouped by what the plant replays (the vehicle without its measurement
+    mechanisms, and the part of an ESC run), in first-seen order: each group is one replay per run."""
+    import json
+
+    from plant.vehicle import to_dict
+
+    groups: dict = {}
+    for i, (v, part) in enumerate(zip(vehicles, parts)):
+        plant = json.dumps(to_dict(measurement_mechanisms(v)[0]), sort_keys=True, default=str)
+        groups.setdefault((plant, str(v.base_dir), part), []).append(i)
+    return list(groups.values())
 
 
 def _expected_cost(job: ReplayJob) -> float:

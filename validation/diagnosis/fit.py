@@ -27,7 +27,9 @@ stopped short. The chi-square that accepts a step keeps every row. So a column w
 content replays an ESC run's motion alone (its pressure rows are left out anyway): a Jacobian
 costs no closed-loop ESC replay except for brake hydraulics' columns. The final Jacobian's
 columns are completed by the pressure replays at the same points (:meth:`_Model.completed`),
-so the intervals and the profile read the whole forward difference.
+so the intervals and the profile read the whole forward difference. A measurement variable's
+column (a sensor's offset, lag or gravity share) is the centre's replay seen through another
+instrument: it is evaluated with every point (:meth:`_Model.evaluate`) and costs no replay.
 
 Confidence intervals here are the Gauss-Newton (linearised) ones from the final
 Jacobian, with the recalibrations' directions projected out and the residual variance
@@ -43,6 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from validation.diagnosis.candidates import Candidate
+from validation.diagnosis.dataset import SWITCHED_CHANNELS
 from validation.diagnosis.evaluate import PRESSURE_PATH_MECHANISMS
 from validation.diagnosis.problem import Problem
 from validation.diagnosis.verdict import EXPLAINED_S2
@@ -142,7 +145,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     # prior sigma; a step from stale columns may otherwise fly to a range limit and crawl back.
     region = np.concatenate([[TRUST_LOG if v.log else TRUST_LOG * max(abs(v.typical), 0.01) for v in variables],
                              problem.recal_sigma])
-    model = _Model(problem, candidates, variables)
+    model = _Model(problem, candidates, variables, steps, hi)
     r, sims = model.evaluate([z])[0]
     cost = float(r @ r)
     J = None
@@ -197,9 +200,13 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
 class _Model:
     """The residual of a hypothesis at ``z`` = (mechanism variables, recalibration log factors)."""
 
-    def __init__(self, problem: Problem, candidates, variables):
+    def __init__(self, problem: Problem, candidates, variables, steps=None, upper=None):
         self.problem, self.candidates, self.variables = problem, candidates, variables
         self.k = len(variables)
+        # A measurement variable's forward difference is the same replay seen through another
+        # instrument: it rides along with every point evaluated (:meth:`evaluate`), at no replay.
+        measured = [i for i, c in enumerate(c for c in candidates for _ in c.variables) if c.kind == "measurement"]
+        self._free_columns = [] if steps is None else [(i, float(steps[i]), float(upper[i])) for i in measured]
         self.count = 0
         self._cache: dict = {}
         # the switched samples' rows, and the prior rows (smooth)
@@ -209,6 +216,9 @@ class _Model:
         self.pressure_columns = [c.name in PRESSURE_PATH_MECHANISMS for c in candidates for _ in c.variables]
         self.pressure_columns += [False] * len(problem.recals)
         self._columns = None   # the last forward difference's points, parts, steps and centre
+        if not candidates and problem.sims_reference_train and problem.delta_ref is not None:
+            # the reference vehicle's training replays are known (the nominal's, before the baseline fit)
+            self._cache[(_key(problem.delta_ref), "all")] = problem.sims_reference_train
 
     def vehicle(self, z):
         p, v, i = self.problem, self.problem.nominal, 0
@@ -220,18 +230,44 @@ class _Model:
 
     def evaluate(self, zs) -> list[tuple[np.ndarray, list]]:
         """Residuals (with the prior rows) and training sims at each ``z``, new ones in one batch."""
-        return [(self._residual(z, sims), sims) for z, sims in zip(zs, self._replayed(zs, ["all"] * len(zs)))]
+        zs = [np.asarray(z, dtype=float) for z in zs]
+        riders = [self._column_point(z, i, h, upper) for z in zs for i, h, upper in self._free_columns]
+        own = {_key(z) for z in zs}
+        free = {_key(z) for z in riders} - own
+        free = {key for key in free if self._cached((key, "all")) is None}
+        sims = self._replayed(zs + riders, ["all"] * (len(zs) + len(riders)))[:len(zs)]
+        self.count -= len(free)   # no replay of their own
+        return [(self._residual(z, s), s) for z, s in zip(zs, sims)]
+
+    @staticmethod
+    def _column_point(z, i: int, h: float, upper: float):
+        """The point of ``z``'s forward difference in variable ``i`` (toward the range's inside)."""
+        zi = np.array(z, dtype=float)
+        zi[i] += h if zi[i] + h <= upper else -h
+        return zi
 
     def _replayed(self, zs, parts) -> list[list[dict]]:
-        """Training sims of each ``z`` (of its part of an ESC run, :data:`~.evaluate.PARTS`), new ones in one batch."""
+        """Training sims of each ``z`` (of its part of an ESC run, :data:`~.evaluate.PARTS`), new ones in one batch.
+
+        An ESC run's motion is the same replay in ``all`` as in ``motion``: a ``motion`` request is
+        served from an ``all`` one at the same point."""
         keys = [(_key(z), part) for z, part in zip(zs, parts)]
-        new = list(dict.fromkeys(key for key in keys if key not in self._cache))
+        new = list(dict.fromkeys(key for key in keys if self._cached(key) is None))
         if new:
             p = self.problem
             out = p.evaluator.run([self.vehicle(np.array(z)) for z, _ in new], p.train, parts=[q for _, q in new])
             self.count += len(new)
             self._cache.update(zip(new, out))
-        return [self._cache[key] for key in keys]
+        return [self._cached(key) for key in keys]
+
+    def _cached(self, key):
+        if key in self._cache:
+            return self._cache[key]
+        whole = self._cache.get((key[0], "all")) if key[1] == "motion" else None
+        if whole is None:
+            return None
+        return [sims if ob.info.esc == "off" else {c: x for c, x in sims.items() if c not in SWITCHED_CHANNELS}
+                for ob, sims in zip(self.problem.train, whole)]
 
     def _residual(self, z, sims) -> np.ndarray:
         p = self.problem
@@ -269,12 +305,16 @@ class _Model:
             return J
         points, parts, hs, r = self._columns
         motion = [i for i, part in enumerate(parts) if part == "motion"]
-        if not motion:
+        whole = [i for i in motion if (_key(points[i]), "all") in self._cache]
+        motion = [i for i in motion if i not in whole]
+        if not motion and not whole:
             return J
         pressures = p.evaluator.run([self.vehicle(np.array(_key(points[i]))) for i in motion], [p.train[j] for j in braked],
-                                    parts="pressures")
+                                    parts="pressures") if motion else []
         self.count += len(motion)
         J = J.copy()
+        for i in whole:   # replayed whole already (a measurement variable's column rode along with its centre)
+            J[:, i] = (self._residual(points[i], self._cache[(_key(points[i]), "all")]) - r) / hs[i]
         for i, replayed in zip(motion, pressures):
             full = list(self._replayed([points[i]], ["motion"])[0])
             for j, sims in zip(braked, replayed):
