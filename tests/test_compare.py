@@ -278,7 +278,7 @@ def test_json_has_one_object_per_channel_and_wheel_and_the_offset(runs, tmp_path
     assert doc["fmvss126"]["rec"]["pass_lateral_stability"] is True
     assert doc["recording"]["sha256"] == file_sha256(runs["rec"])
     assert json.loads(dumps({"x": float("nan")})) == {"x": None}
-    assert not list(tmp_path.glob(".*.tmp"))
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]   # no staging file left
 
 
 def test_folders_are_paired_by_the_metadata_link(runs, tmp_path):

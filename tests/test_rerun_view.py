@@ -206,7 +206,7 @@ def test_view_command_writes_the_same_layout_for_any_runs(comparison_rrd, tmp_pa
     assert main(["view", str(comparison_rrd["rec"]), str(comparison_rrd["rec"])]) == 0
     ents = read_entities(tmp_path / "rec.rrd")
     assert "/rec1/yaw_rate" in ents and "/rec2/yaw_rate" in ents
-    assert not [n for n in os.listdir(tmp_path) if n.endswith(".tmp")]
+    assert not [n for n in os.listdir(tmp_path) if n.startswith(".")]   # no staging file left
 
 
 def test_quaternions_use_iso_signs():

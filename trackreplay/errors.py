@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Iterator
@@ -55,22 +56,10 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it into place on success.
 
     On any exception the temporary file is removed, so no partial output is
-    ever left under the final name.
+    ever left under the final name (one output of :func:`staged_outputs`).
     """
-    final = Path(path)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
-    try:
-        yield tmp_path
-        os.replace(tmp_path, final)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
+    with staged_outputs() as stage:
+        yield stage(path)
 
 
 def _made_parents(final: Path) -> list[Path]:
@@ -137,7 +126,8 @@ def staged_outputs() -> Iterator:
             if directory:
                 tmp = _stage_dir(final)
             else:
-                fd, name = tempfile.mkstemp(prefix=f".{final.stem}.partial-", suffix=final.suffix, dir=final.parent)
+                # no real suffix: a reader globbing for ``*.mcap`` never takes a file still being written
+                fd, name = tempfile.mkstemp(prefix=f".{final.name}.partial-", dir=final.parent)
                 os.close(fd)
                 tmp = Path(name)
         except OSError as exc:
@@ -160,8 +150,6 @@ def staged_outputs() -> Iterator:
                 os.replace(tmp, final)
         ok = True
     finally:
-        import shutil
-
         for tmp, _, directory in staged:
             if directory:
                 shutil.rmtree(tmp, ignore_errors=True)
