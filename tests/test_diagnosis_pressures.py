@@ -165,3 +165,20 @@ def test_the_baseline_starts_from_the_nominal_replays(esc_run):
     assert sims[0] is problem.sims_nominal_train[0]
     for c, x in again.items():
         assert np.array_equal(x, sims[0][c], equal_nan=True), c
+
+
+def test_an_esc_run_whose_replay_raised_is_not_taken_for_its_motion(esc_run):
+    """A whole replay that raised is NaN in every channel, motion included, where the open-loop motion
+    replay alone may not be: a motion column is then replayed, not served from it."""
+    from validation.diagnosis.fit import _key, _Model
+
+    ob, floors, sim = esc_run
+    nominal = load_vehicle(DEFAULT_VEHICLE)
+    with Evaluator(workers=1) as ev:
+        model = _Model(Problem([ob], [], floors, nominal, ev, recalibrations(nominal)[:1]), [], [])
+    key = _key(np.zeros(1))
+    model._cache[(key, "all")] = [{c: np.full_like(x, np.nan) for c, x in sim.items()}]
+    assert model._cached((key, "motion")) is None
+    model._cache[(key, "all")] = [sim]
+    motion = model._cached((key, "motion"))[0]
+    assert set(motion) == {c for c in sim if c not in SWITCHED_CHANNELS} and motion[ROLL_RATE] is sim[ROLL_RATE]

@@ -306,7 +306,8 @@ def _plant_groups(vehicles: list, parts: list[str]) -> list[list[int]]:
 
     groups: dict = {}
     for i, (v, part) in enumerate(zip(vehicles, parts)):
-        plant = json.dumps(to_dict(measurement_mechanisms(v)[0]), sort_keys=True, default=str)
+        # not sorted: the plant applies mechanisms of one stage in the order the vehicle lists them
+        plant = json.dumps(to_dict(measurement_mechanisms(v)[0]))
         groups.setdefault((plant, str(v.base_dir), part), []).append(i)
     return list(groups.values())
 

@@ -250,7 +250,8 @@ class _Model:
         """Training sims of each ``z`` (of its part of an ESC run, :data:`~.evaluate.PARTS`), new ones in one batch.
 
         An ESC run's motion is the same replay in ``all`` as in ``motion``: a ``motion`` request is
-        served from an ``all`` one at the same point."""
+        served from an ``all`` one at the same point, unless one of that point's replays raised (an
+        ``all`` job is then NaN in the motion too, where a ``motion`` job may not be)."""
         keys = [(_key(z), part) for z, part in zip(zs, parts)]
         new = list(dict.fromkeys(key for key in keys if self._cached(key) is None))
         if new:
@@ -263,11 +264,20 @@ class _Model:
     def _cached(self, key):
         if key in self._cache:
             return self._cache[key]
-        whole = self._cache.get((key[0], "all")) if key[1] == "motion" else None
+        whole = self._whole(key[0]) if key[1] == "motion" else None
         if whole is None:
             return None
         return [sims if ob.info.esc == "off" else {c: x for c, x in sims.items() if c not in SWITCHED_CHANNELS}
                 for ob, sims in zip(self.problem.train, whole)]
+
+    def _whole(self, key):
+        """The ``all`` replays at ``key`` when they hold an ESC run's motion as a ``motion`` job would:
+        none of its runs raised (every channel NaN, :func:`~.evaluate.replay_variants`)."""
+        whole = self._cache.get((key, "all"))
+        if whole is None or any(ob.info.esc != "off" and not any(np.isfinite(x).any() for x in sims.values())
+                                for ob, sims in zip(self.problem.train, whole)):
+            return None
+        return whole
 
     def _residual(self, z, sims) -> np.ndarray:
         p = self.problem
@@ -305,7 +315,7 @@ class _Model:
             return J
         points, parts, hs, r = self._columns
         motion = [i for i, part in enumerate(parts) if part == "motion"]
-        whole = [i for i in motion if (_key(points[i]), "all") in self._cache]
+        whole = [i for i in motion if self._whole(_key(points[i])) is not None]
         motion = [i for i in motion if i not in whole]
         if not motion and not whole:
             return J
