@@ -23,7 +23,7 @@ from validation.diagnosis import profile as P
 from validation.diagnosis.candidates import mechanism_candidates, recalibrations
 from validation.diagnosis.dataset import load_runs, observe
 from validation.diagnosis.evaluate import Evaluator
-from validation.diagnosis.fit import Fit, fit
+from validation.diagnosis.fit import Fit, fit, refined
 from validation.diagnosis.locate import noise_floors
 from validation.diagnosis.problem import Problem
 
@@ -241,3 +241,17 @@ def test_fitted_value_at_the_range_limit_keeps_the_limit():
     side.finish(3.84)
     assert side.at_limit and side.bound == 0.0
 
+
+
+def test_refined_finishes_a_fit_stopped_short(roll_only, candidates):
+    """A fit stopped after one iteration from a far start, refined (finer steps, whole Jacobians),
+    reaches the full fit's optimum: the step the verdict takes before calling a model unexplained."""
+    problem, f, _, _ = roll_only
+    short = fit(problem, [candidates["body_mount_compliance"]], [8.0e5], delta0=np.zeros(len(problem.recals)),
+                max_iterations=1)
+    assert short.chi2 > 2.0 * f.chi2   # really stopped short
+    better = refined(problem, short)
+    assert better.chi2 <= 1.01 * f.chi2
+    assert abs(better.values[0] / f.values[0] - 1.0) < 0.03
+    assert abs(better.values[0] / K_ROLL - 1.0) < 0.1
+    assert better.evaluations > short.evaluations

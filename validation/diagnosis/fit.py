@@ -31,6 +31,13 @@ so the intervals and the profile read the whole forward difference. A measuremen
 column (a sensor's offset, lag or gravity share) is the centre's replay seen through another
 instrument: it is evaluated with every point (:meth:`_Model.evaluate`) and costs no replay.
 
+A hypothesis the verdict would reject only because its fit stayed above the floor is
+:func:`refined` first: fitted again from where it stopped with whole Jacobians at a fifth of
+the difference steps. Near the limit the replay is smooth on a finer scale than those steps:
+on the proof's pair tire relaxation + aero drag, whose training runs spin, the fit crawled
+along a valley (1.70e6 -> stopped), and from the same point the finer, fresh Jacobians
+reached 1.8e4 in four iterations (the true vehicle's chi-square: 2.5e4).
+
 Confidence intervals here are the Gauss-Newton (linearised) ones from the final
 Jacobian, with the recalibrations' directions projected out and the residual variance
 scaled to the fit's reduced chi-square; :mod:`.profile` replaces them with profile-
@@ -39,6 +46,7 @@ likelihood intervals for the hypotheses the verdict names.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -69,6 +77,7 @@ LONG_SCALES = (4.0, 8.0)         # ... and, when the longest wins, these (a step
 MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
 RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
 TRUST_LOG = 0.5          # one step's trust region of a log-scaled mechanism variable
+FINE_FD_SCALE = 0.2      # :func:`refined`'s difference steps, relative to the above
 MOTION_SHARE = 0.01      # a Jacobian column with more than this share of its square norm in the motion's rows
                          # is stepped on those rows alone (see the module docstring)
 
@@ -119,7 +128,7 @@ def baseline(problem: Problem) -> Fit:
 
 def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
         delta0: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS,
-        far_after: int | None = None) -> Fit:
+        far_after: int | None = None, fine: bool = False) -> Fit:
     """Fit ``candidates`` jointly with the recalibrations from ``start`` (SI values of all their variables).
 
     Parameters
@@ -130,6 +139,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     far_after : int, optional
         Stop after this many iterations while the reduced chi-square is above
         :data:`BASELINE_FAR_S2` (a fit only needed as a reference far from the floor).
+    fine : bool
+        Difference steps :data:`FINE_FD_SCALE` of the usual, and whole Jacobians at every
+        iteration (no reference columns): :func:`refined`.
     """
     candidates, start = _library_order(candidates, start)
     variables = [v for c in candidates for v in c.variables]
@@ -140,7 +152,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     d0 = problem.delta_ref if delta0 is None else np.asarray(delta0, dtype=float)
     z = np.clip(np.concatenate([[v.to_z(x) for v, x in zip(variables, start)], d0[:nR]]), lo + 1e-9, hi - 1e-9)
     steps = np.array([MECH_FD_STEP if v.log else MECH_FD_STEP * max(abs(v.typical), 0.01) for v in variables]
-                     + [math.log1p(RECAL_FD_STEP)] * nR)
+                     + [math.log1p(RECAL_FD_STEP)] * nR) * (FINE_FD_SCALE if fine else 1.0)
     # Trust region of one step: a mechanism's factor e^0.5 (or half its typical value), a recalibration's
     # prior sigma; a step from stale columns may otherwise fly to a range limit and crawl back.
     region = np.concatenate([[TRUST_LOG if v.log else TRUST_LOG * max(abs(v.typical), 0.01) for v in variables],
@@ -149,7 +161,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     r, sims = model.evaluate([z])[0]
     cost = float(r @ r)
     J = None
-    reference = _reference_columns(problem, k) if k else None
+    reference = _reference_columns(problem, k) if k and not fine else None
     falling = math.inf   # share of the chi-square the last accepted step took
     for iteration in range(max_iterations + EXTRA_ITERATIONS):
         s2 = cost / max(r.size - k - nR, 1)
@@ -195,6 +207,14 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
                  np.array(z[k:]), [], r, model.count, J, sims)
     result.ci = intervals(result, variables, z, nR)
     return result
+
+
+def refined(problem: Problem, f: Fit) -> Fit:
+    """``f`` fitted again from its optimum with :data:`FINE_FD_SCALE` difference steps and whole
+    Jacobians; the better of the two (its ``evaluations`` count both)."""
+    again = fit(problem, f.candidates, list(f.values), delta0=f.delta, fine=True)
+    better = again if again.chi2 < f.chi2 else f
+    return dataclasses.replace(better, evaluations=f.evaluations + again.evaluations)
 
 
 class _Model:

@@ -7,6 +7,7 @@ vehicle only (never ``truth.toml``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -19,7 +20,7 @@ from validation.diagnosis import verdict as V
 from validation.diagnosis.candidates import mechanism_candidates, recalibrations
 from validation.diagnosis.dataset import load_runs, observe, with_holdout
 from validation.diagnosis.evaluate import Evaluator
-from validation.diagnosis.fit import Fit, baseline, fit
+from validation.diagnosis.fit import Fit, baseline, fit, refined
 from validation.diagnosis.locate import Finding, locate, noise_floors
 from validation.diagnosis.problem import Problem
 from validation.diagnosis.profile import profile_fit
@@ -50,6 +51,7 @@ class Diagnosis:
     timings: dict = field(default_factory=dict)
     vehicle_file: str = DEFAULT_VEHICLE
     s2: float = 1.0
+    rejected: list[Scored] = field(default_factory=list)   # winners set aside: their fit stayed above the floor
 
     @property
     def model(self) -> Scored:
@@ -107,6 +109,8 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
             gain = 1.0 - chi2_h / scored_base.heldout_chi2 if scored_base.heldout_chi2 > 0 else math.nan
             scored.append(Scored(f, delta_ic(f, base, s2), chi2_h, gain, nr, sims))
         dx = _decide(problem, scored_base, scored, s2)
+        if dx.rejected:
+            dx = _refine_rejected(problem, dx, scored_base, scored, [base] + all_fits, say)
         dx.findings, dx.screens, dx.nominal_heldout_nrmse = findings, screens, nominal_nrmse
         dx.vehicle_file = vehicle_file
         say(f"diagnose: profile-likelihood intervals of {', '.join(h.fit.name for h in named(dx)) or 'nothing'}")
@@ -124,6 +128,32 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
     timings["replays"] = ev.count
     dx.timings = timings
     return dx
+
+
+def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list[Scored], fits: list[Fit],
+                     say) -> Diagnosis:
+    """Before a model is called unexplained for a fit that stayed above the floor, that fit is
+    :func:`~.fit.refined` (near the limit the coarse Jacobians can leave it crawling along a
+    valley), re-scored, and the verdict decided again on it."""
+    h = dx.rejected[-1]
+    before = h.fit.reduced_chi2(len(problem.recals))
+    say(f"diagnose: refining {h.fit.name} (reduced chi-square {before:.2f})")
+    better = refined(problem, h.fit)
+    after = better.reduced_chi2(len(problem.recals))
+    note = (f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f}; refined with whole "
+            f"Jacobians at finer steps: {after:.2f}")
+    if better.chi2 >= h.fit.chi2:
+        dx.reasons.insert(1, note)
+        return dx
+    (chi2_h, nr, sims), = heldout(problem, [better])
+    s2 = overdispersion([f for f in fits if f is not h.fit] + [better])
+    gain = 1.0 - chi2_h / base.heldout_chi2 if base.heldout_chi2 > 0 else math.nan
+    rescored = [Scored(better, delta_ic(better, base.fit, s2), chi2_h, gain, nr, sims) if s is h
+                else dataclasses.replace(s, delta_ic=delta_ic(s.fit, base.fit, s2), significant=False)
+                for s in scored]
+    out = _decide(problem, base, rescored, s2)
+    out.reasons.insert(1, note)
+    return out
 
 
 def nominal_findings(problem: Problem) -> list[Finding]:
@@ -188,6 +218,7 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
         if p.delta_ic > V.SIGNIFICANT_DIC and p.heldout_gain >= V.HELDOUT_MIN_GAIN:
             p.significant = True
             winners.append(p)
+    rejected: list[Scored] = []
     final = winners[-1].fit if winners else base.fit
     s2_final = final.reduced_chi2(len(problem.recals))
     reasons.append(f"final model {final.name}: reduced chi-square {s2_final:.2f}")
@@ -200,7 +231,7 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
                        f"(> {V.EXPLAINED_S2}): it is not named as the explanation")
         for w in winners:
             w.significant = False
-        winners = []   # the model stays the recalibrations: the augmented vehicle names no rejected mechanism
+        rejected, winners = winners, []   # the model stays the recalibrations: the augmented vehicle names no rejected mechanism
     else:
         verdict = "identified"
         a = winners[0]
@@ -218,4 +249,4 @@ def _decide(problem: Problem, base: Scored, scored: list[Scored], s2: float) -> 
             s.significant = False
     ranked = sorted(scored, key=lambda s: (-(id(s) in keep), -s.delta_ic))
     return Diagnosis(verdict, [], ranked, winners, base, [], problem, {}, list(dict.fromkeys(suggested)),
-                     reasons, s2=s2)
+                     reasons, s2=s2, rejected=rejected)
