@@ -18,12 +18,14 @@ NaN: the fit treats it as a very poor fit, not as an error.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from plant.vehicle import to_dict
 from replay.batch import default_jobs
 from replay.replaying import RecordedBrakes, ReplayedSteering, read_recording, speed_plan
 from replay.simulate import DEFAULT_VEHICLE, SimulationSetup, simulate
@@ -263,8 +265,6 @@ class Evaluator:
         read that much later, and only the motion is replayed. ``parts`` (one of :data:`PARTS`, or
         one per vehicle): what of an ESC run is replayed, and returned.
         """
-        from plant.vehicle import to_dict
-
         delays = pressure_delays_s or [0.0] * len(observations)
         parts = [parts] * len(vehicles) if isinstance(parts, str) else list(parts)
         if len(parts) != len(vehicles) or not set(parts) <= set(PARTS):
@@ -300,10 +300,6 @@ class Evaluator:
 def _plant_groups(vehicles: list, parts: list[str]) -> list[list[int]]:
     """Indices of ``vehicles`` grouped by what the plant replays (the vehicle without its measurement
     mechanisms, and the part of an ESC run), in first-seen order: each group is one replay per run."""
-    import json
-
-    from plant.vehicle import to_dict
-
     groups: dict = {}
     for i, (v, part) in enumerate(zip(vehicles, parts)):
         # not sorted: the plant applies mechanisms of one stage in the order the vehicle lists them
