@@ -254,4 +254,4 @@ def test_refined_finishes_a_fit_stopped_short(roll_only, candidates):
     assert better.chi2 <= 1.01 * f.chi2
     assert abs(better.values[0] / f.values[0] - 1.0) < 0.03
     assert abs(better.values[0] / K_ROLL - 1.0) < 0.1
-    assert better.evaluations > short.evaluations
+    assert better.refined and not f.refined

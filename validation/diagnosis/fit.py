@@ -96,6 +96,7 @@ class Fit:
     evaluations: int = 0
     jacobian: np.ndarray | None = None     # d(residual)/d(z, delta) at the optimum (prior rows included)
     sims: list | None = None               # the training replays at the optimum
+    refined: bool = False                  # the optimum is :func:`refined`'s (finer steps), not the first fit's
 
     @property
     def name(self) -> str:
@@ -213,8 +214,9 @@ def refined(problem: Problem, f: Fit) -> Fit:
     """``f`` fitted again from its optimum with :data:`FINE_FD_SCALE` difference steps and whole
     Jacobians; the better of the two (its ``evaluations`` count both)."""
     again = fit(problem, f.candidates, list(f.values), delta0=f.delta, fine=True)
-    better = again if again.chi2 < f.chi2 else f
-    return dataclasses.replace(better, evaluations=f.evaluations + again.evaluations)
+    if again.chi2 < f.chi2:
+        return dataclasses.replace(again, evaluations=f.evaluations + again.evaluations, refined=True)
+    return dataclasses.replace(f, evaluations=f.evaluations + again.evaluations)
 
 
 class _Model:

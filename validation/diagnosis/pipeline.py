@@ -109,8 +109,9 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
             gain = 1.0 - chi2_h / scored_base.heldout_chi2 if scored_base.heldout_chi2 > 0 else math.nan
             scored.append(Scored(f, delta_ic(f, base, s2), chi2_h, gain, nr, sims))
         dx = _decide(problem, scored_base, scored, s2)
-        if dx.rejected:
+        if dx.rejected:   # once: a refined model still above the floor stays rejected
             dx = _refine_rejected(problem, dx, scored_base, scored, [base] + all_fits, say)
+        timings["refine_s"] = time.perf_counter() - t_start
         dx.findings, dx.screens, dx.nominal_heldout_nrmse = findings, screens, nominal_nrmse
         dx.vehicle_file = vehicle_file
         say(f"diagnose: profile-likelihood intervals of {', '.join(h.fit.name for h in named(dx)) or 'nothing'}")
@@ -140,11 +141,12 @@ def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list
     say(f"diagnose: refining {h.fit.name} (reduced chi-square {before:.2f})")
     better = refined(problem, h.fit)
     after = better.reduced_chi2(len(problem.recals))
-    note = (f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f}; refined with whole "
-            f"Jacobians at finer steps: {after:.2f}")
-    if better.chi2 >= h.fit.chi2:
-        dx.reasons.insert(1, note)
+    if not better.refined:
+        dx.reasons.insert(1, f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f}; refitted "
+                             "with whole Jacobians at finer steps, it found no lower point")
         return dx
+    note = (f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f}; refitted with whole "
+            f"Jacobians at finer steps: {after:.2f}")
     (chi2_h, nr, sims), = heldout(problem, [better])
     s2 = overdispersion([f for f in fits if f is not h.fit] + [better])
     gain = 1.0 - chi2_h / base.heldout_chi2 if base.heldout_chi2 > 0 else math.nan
