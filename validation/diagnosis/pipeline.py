@@ -104,13 +104,10 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
         timings["heldout_s"] = time.perf_counter() - t_start
         nominal_nrmse = channel_nrmse(problem, hold, problem.sims_nominal_holdout) if hold else {}
         scored_base = Scored(base, 0.0, ho[0][0], 0.0, ho[0][1], ho[0][2])
-        scored = []
-        for f, (chi2_h, nr, sims) in zip(all_fits, ho[1:]):
-            gain = 1.0 - chi2_h / scored_base.heldout_chi2 if scored_base.heldout_chi2 > 0 else math.nan
-            scored.append(Scored(f, delta_ic(f, base, s2), chi2_h, gain, nr, sims))
+        scored = [_scored(f, held, scored_base, s2) for f, held in zip(all_fits, ho[1:])]
         dx = _decide(problem, scored_base, scored, s2)
         if dx.rejected:   # once: a refined model still above the floor stays rejected
-            dx = _refine_rejected(problem, dx, scored_base, scored, [base] + all_fits, say)
+            dx = _refine_rejected(problem, dx, scored_base, scored, say)
         timings["refine_s"] = time.perf_counter() - t_start
         dx.findings, dx.screens, dx.nominal_heldout_nrmse = findings, screens, nominal_nrmse
         dx.vehicle_file = vehicle_file
@@ -131,8 +128,15 @@ def diagnose(paths: list[str], vehicle_file: str = DEFAULT_VEHICLE, *, workers: 
     return dx
 
 
-def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list[Scored], fits: list[Fit],
-                     say) -> Diagnosis:
+def _scored(f: Fit, held: tuple, base: Scored, s2: float) -> Scored:
+    """``f`` scored against the recalibration-only ``base``: BIC drop and held-out gain (``held``:
+    :func:`~.rank.heldout`'s chi-square, NRMSE and sims of ``f``)."""
+    chi2_h, nr, sims = held
+    gain = 1.0 - chi2_h / base.heldout_chi2 if base.heldout_chi2 > 0 else math.nan
+    return Scored(f, delta_ic(f, base.fit, s2), chi2_h, gain, nr, sims)
+
+
+def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list[Scored], say) -> Diagnosis:
     """Before a model is called unexplained for a fit that stayed above the floor, that fit is
     :func:`~.fit.refined` (near the limit the coarse Jacobians can leave it crawling along a
     valley), re-scored, and the verdict decided again on it."""
@@ -147,10 +151,8 @@ def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list
         return dx
     note = (f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f}; refitted with whole "
             f"Jacobians at finer steps: {after:.2f}")
-    (chi2_h, nr, sims), = heldout(problem, [better])
-    s2 = overdispersion([f for f in fits if f is not h.fit] + [better])
-    gain = 1.0 - chi2_h / base.heldout_chi2 if base.heldout_chi2 > 0 else math.nan
-    rescored = [Scored(better, delta_ic(better, base.fit, s2), chi2_h, gain, nr, sims) if s is h
+    s2 = overdispersion([base.fit] + [better if s is h else s.fit for s in scored])
+    rescored = [_scored(better, heldout(problem, [better])[0], base, s2) if s is h
                 else dataclasses.replace(s, delta_ic=delta_ic(s.fit, base.fit, s2), significant=False)
                 for s in scored]
     out = _decide(problem, base, rescored, s2)
