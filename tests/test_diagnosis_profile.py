@@ -244,7 +244,7 @@ def test_fitted_value_at_the_range_limit_keeps_the_limit():
 
 
 def test_refined_finishes_a_fit_stopped_short(roll_only, candidates):
-    """A fit stopped after one iteration from a far start, refined (finer steps, whole Jacobians),
+    """A fit stopped after one iteration from a far start, refined (whole Jacobians at every iteration),
     reaches the full fit's optimum: the step the verdict takes before calling a model unexplained."""
     problem, f, _, _ = roll_only
     short = fit(problem, [candidates["body_mount_compliance"]], [8.0e5], delta0=np.zeros(len(problem.recals)),

@@ -31,12 +31,15 @@ so the intervals and the profile read the whole forward difference. A measuremen
 column (a sensor's offset, lag or gravity share) is the centre's replay seen through another
 instrument: it is evaluated with every point (:meth:`_Model.evaluate`) and costs no replay.
 
+The difference steps are 0.4 % of a mechanism variable and 0.2 % of a recalibration factor. Near
+the limit the replay is smooth on a finer scale than steps of 1-2 % resolve: on the proof's pair
+tire relaxation + aero drag, whose training runs spin, the fit with such steps crawled along a
+valley (1.70e6 -> stopped), and from the same point whole Jacobians at a fifth of those steps
+reached 1.8e4 in four iterations (the true vehicle's chi-square: 2.5e4). On the 12-run bench case
+the finer steps reach the same optimum (body mounts 2.5003e5 against 2.5005e5) in fewer replays.
 A hypothesis the verdict would reject only because its fit stayed above the floor is
-:func:`refined` first: fitted again from where it stopped with whole Jacobians at a fifth of
-the difference steps. Near the limit the replay is smooth on a finer scale than those steps:
-on the proof's pair tire relaxation + aero drag, whose training runs spin, the fit crawled
-along a valley (1.70e6 -> stopped), and from the same point the finer, fresh Jacobians
-reached 1.8e4 in four iterations (the true vehicle's chi-square: 2.5e4).
+:func:`refined` first: fitted again from where it stopped with whole Jacobians at every
+iteration (no reference columns).
 
 Confidence intervals here are the Gauss-Newton (linearised) ones from the final
 Jacobian, with the recalibrations' directions projected out and the residual variance
@@ -62,7 +65,7 @@ MAX_ITERATIONS = 10
 EXTRA_ITERATIONS = 10     # ... and up to this many more while the fit is still falling fast (the last step took
 STILL_FALLING = 0.05      # more than this share of the chi-square) between the verdict's "explained" line and
 EXTEND_BELOW_S2 = 100.0   # this reduced chi-square (farther, the hypothesis is wrong, not unfinished)
-BASELINE_ITERATIONS = 4   # a misfit-only fit still far above the floor after this many is only the reference ...
+BASELINE_ITERATIONS = 2   # a misfit-only fit still far above the floor after this many is only the reference ...
 BASELINE_FAR_S2 = 10.0    # ... (reduced chi-square above this); nearer, it goes on: "none" is decided on it
 RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
 ATOL_CHI2 = 2.0
@@ -74,10 +77,9 @@ SHORT_SCALES = (0.25, 0.5)       # ... and, when both overshoot, these
 LONG_SCALES = (4.0, 8.0)         # ... and, when the longest wins, these (a step from the reference's stale
                                  # recalibration columns falls short all along a valley of correlated
                                  # parameters: steering compliance against cornering stiffness)
-MECH_FD_STEP = 0.02      # forward-difference steps: small, since the replay is smooth in every parameter
-RECAL_FD_STEP = 0.01     # (the ESC runs' motion comes from the recorded pressures), and curvature is large
+MECH_FD_STEP = 0.004     # forward-difference steps: small, since the replay is smooth in every parameter on a finer
+RECAL_FD_STEP = 0.002    # scale than 1-2 % steps resolve near the limit, and curvature is large (module docstring)
 TRUST_LOG = 0.5          # one step's trust region of a log-scaled mechanism variable
-FINE_FD_SCALE = 0.2      # :func:`refined`'s difference steps, relative to the above
 MOTION_SHARE = 0.01      # a Jacobian column with more than this share of its square norm in the motion's rows
                          # is stepped on those rows alone (see the module docstring)
 
@@ -96,7 +98,7 @@ class Fit:
     evaluations: int = 0
     jacobian: np.ndarray | None = None     # d(residual)/d(z, delta) at the optimum (prior rows included)
     sims: list | None = None               # the training replays at the optimum
-    refined: bool = False                  # the optimum is :func:`refined`'s (finer steps), not the first fit's
+    refined: bool = False                  # the optimum is :func:`refined`'s (whole Jacobians), not the first fit's
 
     @property
     def name(self) -> str:
@@ -129,7 +131,7 @@ def baseline(problem: Problem) -> Fit:
 
 def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
         delta0: np.ndarray | None = None, max_iterations: int = MAX_ITERATIONS,
-        far_after: int | None = None, fine: bool = False) -> Fit:
+        far_after: int | None = None, whole: bool = False) -> Fit:
     """Fit ``candidates`` jointly with the recalibrations from ``start`` (SI values of all their variables).
 
     Parameters
@@ -140,9 +142,8 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     far_after : int, optional
         Stop after this many iterations while the reduced chi-square is above
         :data:`BASELINE_FAR_S2` (a fit only needed as a reference far from the floor).
-    fine : bool
-        Difference steps :data:`FINE_FD_SCALE` of the usual, and whole Jacobians at every
-        iteration (no reference columns): :func:`refined`.
+    whole : bool
+        Whole Jacobians at every iteration (no reference columns): :func:`refined`.
     """
     candidates, start = _library_order(candidates, start)
     variables = [v for c in candidates for v in c.variables]
@@ -153,7 +154,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     d0 = problem.delta_ref if delta0 is None else np.asarray(delta0, dtype=float)
     z = np.clip(np.concatenate([[v.to_z(x) for v, x in zip(variables, start)], d0[:nR]]), lo + 1e-9, hi - 1e-9)
     steps = np.array([MECH_FD_STEP if v.log else MECH_FD_STEP * max(abs(v.typical), 0.01) for v in variables]
-                     + [math.log1p(RECAL_FD_STEP)] * nR) * (FINE_FD_SCALE if fine else 1.0)
+                     + [math.log1p(RECAL_FD_STEP)] * nR)
     # Trust region of one step: a mechanism's factor e^0.5 (or half its typical value), a recalibration's
     # prior sigma; a step from stale columns may otherwise fly to a range limit and crawl back.
     region = np.concatenate([[TRUST_LOG if v.log else TRUST_LOG * max(abs(v.typical), 0.01) for v in variables],
@@ -162,7 +163,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     r, sims = model.evaluate([z])[0]
     cost = float(r @ r)
     J = None
-    reference = _reference_columns(problem, k) if k and not fine else None
+    reference = _reference_columns(problem, k) if k and not whole else None
     falling = math.inf   # share of the chi-square the last accepted step took
     for iteration in range(max_iterations + EXTRA_ITERATIONS):
         s2 = cost / max(r.size - k - nR, 1)
@@ -211,9 +212,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
 
 
 def refined(problem: Problem, f: Fit) -> Fit:
-    """``f`` fitted again from its optimum with :data:`FINE_FD_SCALE` difference steps and whole
-    Jacobians; the better of the two (its ``evaluations`` count both)."""
-    again = fit(problem, f.candidates, list(f.values), delta0=f.delta, fine=True)
+    """``f`` fitted again from its optimum with whole Jacobians at every iteration; the better of
+    the two (its ``evaluations`` count both)."""
+    again = fit(problem, f.candidates, list(f.values), delta0=f.delta, whole=True)
     if again.chi2 < f.chi2:
         return dataclasses.replace(again, evaluations=f.evaluations + again.evaluations, refined=True)
     return dataclasses.replace(f, evaluations=f.evaluations + again.evaluations)

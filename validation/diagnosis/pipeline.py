@@ -138,7 +138,7 @@ def _scored(f: Fit, held: tuple, base: Scored, s2: float) -> Scored:
 
 def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list[Scored], say) -> Diagnosis:
     """Before a model is called unexplained for a fit that stayed above the floor, that fit is
-    :func:`~.fit.refined` (near the limit the coarse Jacobians can leave it crawling along a
+    :func:`~.fit.refined` (near the limit the reference's recalibration columns can leave it crawling along a
     valley), re-scored, and the verdict decided again on it."""
     h = dx.rejected[-1]
     before = h.fit.reduced_chi2(len(problem.recals))
@@ -147,10 +147,10 @@ def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list
     after = better.reduced_chi2(len(problem.recals))
     if not better.refined:
         dx.reasons.insert(1, f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f}; refitted "
-                             "with whole Jacobians at finer steps, it found no lower point")
+                             "with whole Jacobians at every iteration, it found no lower point")
         return dx
     note = (f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f}; refitted with whole "
-            f"Jacobians at finer steps: {after:.2f}")
+            f"Jacobians at every iteration: {after:.2f}")
     s2 = overdispersion([base.fit] + [better if s is h else s.fit for s in scored])
     rescored = [_scored(better, heldout(problem, [better])[0], base, s2) if s is h
                 else dataclasses.replace(s, delta_ic=delta_ic(s.fit, base.fit, s2), significant=False)

@@ -7,7 +7,8 @@ in residual space. The reference residual ``r`` is projected on ``[J_R, d]`` tog
 with the recalibration sensitivities ``J_R``: the coefficient ``alpha`` is how much of
 the probe the data ask for, and the drop in chi-square against the recalibration-only
 fit is the candidate's score. ``alpha`` gives the first estimate of the main parameter
-(``alpha * typical``, or ``typical / alpha`` for a stiffness).
+(``alpha * typical``, or ``typical / alpha`` for a stiffness). A probe of a mechanism that acts
+on the vehicle replays an ESC run's motion alone (:func:`probe_part`), as the fit's columns do.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from validation.diagnosis.candidates import Candidate
+from validation.diagnosis.evaluate import PRESSURE_PATH_MECHANISMS
 from validation.diagnosis.problem import Problem
 
 MIN_ALPHA = 0.02   # a projected amount below this is "not asked for"
@@ -62,14 +64,26 @@ def screen(problem: Problem, candidates: list[Candidate], residual: np.ndarray) 
     chi2_recal = float(r0 @ r0)
     reference = problem.reference_vehicle()
     vehicles = [c.vehicle(reference, c.probe()) for c in candidates]
-    out = problem.evaluator.run(vehicles, problem.train)
-    base = problem.sim_vector(problem.train, problem.sims_reference_train, diverged=np.nan)
+    parts = [probe_part(c) for c in candidates]
+    out = problem.evaluator.run(vehicles, problem.train, parts=parts)
+    ref = problem.sims_reference_train
+    base = problem.sim_vector(problem.train, ref, diverged=np.nan)
     screens = []
-    for c, sims in zip(candidates, out):
+    for c, part, sims in zip(candidates, parts, out):
+        if part == "motion":   # the modelled pressures as the reference's: no change there
+            sims = [{**r, **s} for r, s in zip(ref, sims)]
         d = probe_direction(problem.sim_vector(problem.train, sims, diverged=np.nan), base)
         screens.append(project(problem, c, d, residual, chi2_recal))
     screens.sort(key=lambda s: -s.gain)
     return chi2_recal, screens
+
+
+def probe_part(c: Candidate) -> str:
+    """What a probe replays of an ESC run: its motion alone, as the fit's Jacobian columns do
+    (:mod:`.fit`: a forward difference of the modelled pressures is mostly a switch's jump), except
+    for a mechanism on the pressures' path and a measurement mechanism (seen on the reference's
+    replay, at no replay of its own)."""
+    return "all" if c.kind == "measurement" or c.name in PRESSURE_PATH_MECHANISMS else "motion"
 
 
 def probe_direction(probe: np.ndarray, base: np.ndarray) -> np.ndarray:
