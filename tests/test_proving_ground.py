@@ -287,6 +287,18 @@ def test_datasets_verify_names_a_changed_run(tmp_path, capsys):
     assert f"CHANGED  {load_manifest(copy).runs[3].file}" in capsys.readouterr().out
 
 
+def test_datasets_verify_leaves_out_a_campaign_still_being_staged_and_names_a_stray_run(tmp_path):
+    copy = tmp_path / "ds"
+    shutil.copytree(SHIPPED, copy)
+    run = copy / load_manifest(copy).runs[0].file
+    for stage in (".partial-k2j4/diagnosis", ".ds.x7q.partial"):   # both staging names (trackreplay.errors)
+        (copy / stage).mkdir(parents=True)
+        shutil.copy(run, copy / stage / "001-swd.mcap")
+    shutil.copy(run, copy / "stray.mcap")
+    result = verify_dataset(copy)
+    assert result.passed and result.unlisted == ("stray.mcap",)
+
+
 def test_truth_states_the_biases_as_applied(nominal_ds, noisy_ds):
     # noise none: no bias was applied, and the truth said the unscaled draws
     quiet = read_truth(nominal_ds.root)["daq"]["campaign_biases"]

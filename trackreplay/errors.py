@@ -72,6 +72,12 @@ def _made_parents(final: Path) -> list[Path]:
     return made
 
 
+def is_staging(name: str) -> bool:
+    """Whether the file or directory ``name`` is an output still being written (:func:`staged_outputs`):
+    a hidden name with ``.partial`` in it (a reader listing a folder leaves it out)."""
+    return name.startswith(".") and ".partial" in name
+
+
 def _stage_dir(final: Path) -> Path:
     """A staging directory for the directory output ``final``: inside it when it exists (its own
     filesystem, mode and owner; a mount point stays one), else beside it."""

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from replay.runfile.reader import file_sha256
-from trackreplay.errors import InputError, atomic_output
+from trackreplay.errors import InputError, atomic_output, is_staging
 
 MANIFEST_FILE = "manifest.toml"
 TRUTH_FILE = "truth.toml"
@@ -228,6 +228,8 @@ def verify_dataset(path) -> Verification:
         (ok.append(r.file) if digest == r.sha256 else changed.append((r.file, r.sha256, digest)))
     listed = {Path(r.file).as_posix() for r in m.runs}
     root = Path(m.root)
+    # a campaign being added to the dataset now is staged inside it (trackreplay.errors.is_staging)
     unlisted = sorted(p.relative_to(root).as_posix() for p in root.rglob("*.mcap")
-                      if p.relative_to(root).as_posix() not in listed)
+                      if p.relative_to(root).as_posix() not in listed
+                      and not any(is_staging(part) for part in p.relative_to(root).parts))
     return Verification(tuple(ok), tuple(changed), tuple(missing), tuple(unlisted))
