@@ -88,7 +88,7 @@ def test_a_motion_column_completed_by_its_pressure_replay_is_the_whole_forward_d
     pressures = np.append(problem.switched_rows([ob]), False)   # the prior row is smooth
     assert pressures.sum() > 100
     assert not motion[pressures].any()
-    assert np.abs(whole[pressures]).max() > 1.0   # a 1 % higher CG moves the modelled pressures
+    assert np.abs(whole[pressures]).max() > 1.0   # a CG higher by the fit's step moves the modelled pressures
     assert np.array_equal(completed[:, 0], whole)
     assert np.array_equal(motion[~pressures], completed[~pressures])
 

@@ -291,12 +291,14 @@ def test_datasets_verify_leaves_out_a_campaign_still_being_staged_and_names_a_st
     copy = tmp_path / "ds"
     shutil.copytree(SHIPPED, copy)
     run = copy / load_manifest(copy).runs[0].file
-    for stage in (".partial-k2j4/diagnosis", ".ds.x7q.partial"):   # both staging names (trackreplay.errors)
+    for stage in (".partial-k2j4m8q_/diagnosis", ".ds.x7q2p9z0.partial"):   # staging names (trackreplay.errors)
         (copy / stage).mkdir(parents=True)
         shutil.copy(run, copy / stage / "001-swd.mcap")
-    shutil.copy(run, copy / "stray.mcap")
+    for stray in ("stray.mcap", ".partials/old.mcap"):   # a user's hidden folder is not a stage
+        (copy / stray).parent.mkdir(exist_ok=True)
+        shutil.copy(run, copy / stray)
     result = verify_dataset(copy)
-    assert result.passed and result.unlisted == ("stray.mcap",)
+    assert result.passed and result.unlisted == (".partials/old.mcap", "stray.mcap")
 
 
 def test_truth_states_the_biases_as_applied(nominal_ds, noisy_ds):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -72,10 +73,15 @@ def _made_parents(final: Path) -> list[Path]:
     return made
 
 
+# The staging names :func:`staged_outputs` makes (``tempfile``'s 8 random characters): a directory
+# inside the output directory, one beside it, a file beside its output.
+_STAGING = re.compile(r"\.partial-[a-z0-9_]{8}|\..+\.[a-z0-9_]{8}\.partial|\..+\.partial-[a-z0-9_]{8}")
+
+
 def is_staging(name: str) -> bool:
-    """Whether the file or directory ``name`` is an output still being written (:func:`staged_outputs`):
-    a hidden name with ``.partial`` in it (a reader listing a folder leaves it out)."""
-    return name.startswith(".") and ".partial" in name
+    """Whether the file or directory ``name`` is an output still being written (:func:`staged_outputs`;
+    a reader listing a folder leaves it out)."""
+    return _STAGING.fullmatch(name) is not None
 
 
 def _stage_dir(final: Path) -> Path:

@@ -39,7 +39,7 @@ def hypothesis_json(dx, s) -> dict:
             "heldout_nrmse_before": dx.nominal_heldout_nrmse, "heldout_nrmse_after": s.heldout_nrmse,
             "recalibration_factors": dx.problem.recal_factors(f.delta),
             "ci_method": "profile likelihood" if s.profile is not None else "linearised (Gauss-Newton)",
-            "refined": f.refined,   # fitted again with finer difference steps before the verdict (fit.refined)
+            "refined": f.refined,   # fitted again with whole Jacobians before the verdict (fit.refined)
             "ci_at_range_limit": ({v.key: [v.low_at_limit, v.high_at_limit] for v in s.profile.variables}
                                   if s.profile is not None else {})}
 

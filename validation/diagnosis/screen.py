@@ -81,8 +81,8 @@ def screen(problem: Problem, candidates: list[Candidate], residual: np.ndarray) 
 def probe_part(c: Candidate) -> str:
     """What a probe replays of an ESC run: its motion alone, as the fit's Jacobian columns do
     (:mod:`.fit`: a forward difference of the modelled pressures is mostly a switch's jump), except
-    for a mechanism on the pressures' path and a measurement mechanism (seen on the reference's
-    replay, at no replay of its own)."""
+    for a mechanism on the pressures' path and a measurement mechanism (the measurement probes
+    share one whole replay of the reference plant, seen through each one's instrument)."""
     return "all" if c.kind == "measurement" or c.name in PRESSURE_PATH_MECHANISMS else "motion"
 
 
