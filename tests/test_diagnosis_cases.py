@@ -32,8 +32,10 @@ def test_overlapping_pair_names_both(diagnosed):
 def test_out_of_library_effect_is_not_confidently_misnamed(diagnosed):
     dx = diagnosed("out_of_library", [stiffer_front_bar()])
     assert dx.verdict in ("unexplained", "ambiguous"), (dx.verdict, dx.reasons)
-    if dx.rejected:   # a model left above the floor is refitted with whole Jacobians before it is set aside
-        assert any("refitted with whole Jacobians at every iteration" in r for r in dx.reasons), dx.reasons
+    if dx.rejected:   # a model left above the floor is refitted before it is set aside, unless its search
+                      # had already stopped on a whole Jacobian
+        assert any("refitted with whole Jacobians at every iteration" in r or "on a whole Jacobian" in r
+                   for r in dx.reasons), dx.reasons
         assert dx.rejected[-1].fit.reduced_chi2(len(dx.problem.recals)) > EXPLAINED_S2
     if dx.verdict == "unexplained":   # nor named in the augmented vehicle: it keeps the nominal's mechanisms
         assert not dx.winners and dx.model is dx.baseline

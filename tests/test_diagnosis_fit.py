@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from validation.diagnosis.fit import MOTION_SHARE, TRIAL_DAMPING, _step, _step_jacobian
+from validation.diagnosis.fit import (ATOL_CHI2, CONVERGED, MOTION_SHARE, NO_DESCENT, RTOL, TRIAL_DAMPING, TRIAL_SCALES,
+                                      _after_iteration, _step, _step_jacobian)
 
 
 def _model(seed: int = 3, motion: int = 400, switched: int = 200, k: int = 3):
@@ -61,3 +62,29 @@ def test_a_probe_that_diverged_has_no_direction_and_is_not_asked_for():
     assert probe_direction(np.array([1.5, 2.0, np.nan, 3.0]), base) == pytest.approx([0.5, 0.0, 0.0, -1.0])
     assert np.isnan(probe_direction(np.array([1.5, np.nan, np.nan, 3.0]), base)).tolist() == [False, True, False,
                                                                                               False]
+
+
+SHORT = len(TRIAL_SCALES)   # the index of the first trial after the 1x/2x steps (a short one after an overshoot)
+
+
+def test_a_search_stops_only_on_a_whole_jacobian():
+    """On the reference's recalibration columns (stale away from its point), a failed or converged
+    iteration is taken again on the whole Jacobian; on the whole one it stops. The bench's steering
+    compliance case at seed 22: the 1x/2x steps overshot on the reference's columns, a quarter step won
+    with a drop of 0.1 %, and the fit stopped there at 1.63e-5 rad/(N*m) (truth 3.0e-5) with a
+    chi-square 36 times the optimum's."""
+    cost = 4.255e5
+    small = 0.5 * RTOL * cost
+    assert _after_iteration(True, SHORT, small, cost) == (None, False)      # the seed-22 stop
+    assert _after_iteration(False, SHORT, small, cost) == (CONVERGED, False)
+    assert _after_iteration(True, 0, 0.5 * ATOL_CHI2, 100.0) == (None, False)
+    assert _after_iteration(True, None, 0.0, cost) == (None, False)
+    assert _after_iteration(False, None, 0.0, cost) == (NO_DESCENT, False)
+
+
+def test_the_reference_columns_serve_while_a_full_step_wins():
+    cost, large = 4.255e5, 0.1 * 4.255e5
+    assert _after_iteration(True, 0, large, cost) == (None, True)
+    assert _after_iteration(True, 1, large, cost) == (None, True)
+    assert _after_iteration(True, SHORT, large, cost) == (None, False)     # a short or long step: they mislead
+    assert _after_iteration(False, 0, large, cost) == (None, False)

@@ -70,6 +70,7 @@ BASELINE_FAR_S2 = 10.0    # ... (reduced chi-square above this); nearer, it goes
 RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) below which the search stops
 ATOL_CHI2 = 2.0
 CI_Z = 1.96              # 95 %
+CONVERGED, NO_DESCENT, ITERATION_CAP, FAR = "converged", "no descent", "iteration cap", "far"   # Fit.stopped
 TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
 TRIAL_SCALES = (1.0, 2.0)        # multiples of the step tried per iteration, in one batch (a large residual
                                  # makes Gauss-Newton steps short: the curvature it leaves out is big)
@@ -99,6 +100,8 @@ class Fit:
     jacobian: np.ndarray | None = None     # d(residual)/d(z, delta) at the optimum (prior rows included)
     sims: list | None = None               # the training replays at the optimum
     refined: bool = False                  # the optimum is :func:`refined`'s (whole Jacobians), not the first fit's
+    stopped: str = CONVERGED               # why the search stopped: CONVERGED or NO_DESCENT (on a whole
+                                           # Jacobian), ITERATION_CAP, or FAR (``far_after``)
 
     @property
     def name(self) -> str:
@@ -165,15 +168,18 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     J = None
     reference = _reference_columns(problem, k) if k and not whole else None
     falling = math.inf   # share of the chi-square the last accepted step took
+    stopped = ITERATION_CAP
     for iteration in range(max_iterations + EXTRA_ITERATIONS):
         s2 = cost / max(r.size - k - nR, 1)
         if far_after is not None and iteration >= far_after and s2 > BASELINE_FAR_S2:
+            stopped = FAR
             break
         if iteration >= max_iterations and not (falling > STILL_FALLING and EXPLAINED_S2 < s2 < EXTEND_BELOW_S2):
             break
         # The recalibrations' columns are the reference fit's while they serve (they hardly depend
         # on the mechanism): an iteration then costs a replay per mechanism variable, not per variable.
-        J = model.jacobian(z, r, steps, hi, only=k if reference is not None else None, rest=reference)
+        on_reference = reference is not None
+        J = model.jacobian(z, r, steps, hi, only=k if on_reference else None, rest=reference)
         J_step = _step_jacobian(J, model.smooth_rows)
         gn = _bounded(_step(J_step, r, TRIAL_DAMPING), region)
         trials = [np.clip(z + f * gn, lo, hi) for f in TRIAL_SCALES]
@@ -187,33 +193,49 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
             results = model.evaluate(trials)
             costs = [float(rt @ rt) for rt, _ in results]
         best = int(np.argmin(costs))
-        if costs[best] >= cost:
-            if reference is not None:
-                reference = None        # they no longer serve: take the whole Jacobian from here on
-                continue
+        won = best if costs[best] < cost else None
+        drop = cost - costs[best] if won is not None else 0.0
+        if won is not None:
+            falling = drop / cost
+            z, (r, sims), cost = trials[best], results[best], costs[best]
+        stop, keep = _after_iteration(on_reference, won, drop, cost)
+        if stop is not None:
+            stopped = stop
             break
-        drop = cost - costs[best]
-        falling = drop / cost
-        z, (r, sims), cost = trials[best], results[best], costs[best]
-        if best >= len(TRIAL_SCALES):
-            reference = None            # a step other than 1x/2x won (a long one along a valley, or a short one
-                                        # after an overshoot): the reference's columns mislead, take the whole Jacobian
-        if drop < RTOL * cost or drop < ATOL_CHI2:
-            if reference is not None:
-                reference = None        # converged on the reference's columns: finish with the whole Jacobian
-                continue
-            break
+        if not keep:
+            reference = None
     J = model.completed(J)
     n = r.size - nR
     result = Fit(list(candidates), [v.from_z(float(x)) for v, x in zip(variables, z[:k])], cost, n,
-                 np.array(z[k:]), [], r, model.count, J, sims)
+                 np.array(z[k:]), [], r, model.count, J, sims, stopped=stopped)
     result.ci = intervals(result, variables, z, nR)
     return result
 
 
+def _after_iteration(on_reference: bool, won: int | None, drop: float, cost: float) -> tuple[str | None, bool]:
+    """What the search does after an iteration: (why it stops, or None; whether the reference's
+    recalibration columns still serve the next Jacobian).
+
+    ``won`` is the index of the trial step that lowered the chi-square (None: none did), ``drop``
+    by how much, to ``cost``. A search stops only on a whole Jacobian: an iteration on the
+    reference's stale columns that fails, or converges, is taken again on the whole one (a short
+    step that won on them with a small drop once stopped a steering-compliance fit at half its value).
+    """
+    if won is None:
+        return (None if on_reference else NO_DESCENT), False
+    if drop < RTOL * cost or drop < ATOL_CHI2:
+        return (None if on_reference else CONVERGED), False
+    # A step other than 1x/2x won (a long one along a valley, or a short one after an overshoot):
+    # the reference's columns mislead; take the whole Jacobian from here on.
+    return None, on_reference and won < len(TRIAL_SCALES)
+
+
 def refined(problem: Problem, f: Fit) -> Fit:
     """``f`` fitted again from its optimum with whole Jacobians at every iteration; the better of
-    the two (its ``evaluations`` count both)."""
+    the two (its ``evaluations`` count both). A fit that stopped on a whole Jacobian (converged,
+    or no trial step descended) is returned as it is: the refit would take the same Jacobian again."""
+    if f.stopped in (CONVERGED, NO_DESCENT):
+        return f
     again = fit(problem, f.candidates, list(f.values), delta0=f.delta, whole=True)
     if again.chi2 < f.chi2:
         return dataclasses.replace(again, evaluations=f.evaluations + again.evaluations, refined=True)
