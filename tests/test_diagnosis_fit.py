@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from validation.diagnosis.fit import (ATOL_CHI2, CONVERGED, MOTION_SHARE, NO_DESCENT, RTOL, TRIAL_DAMPING, TRIAL_SCALES,
-                                      _after_iteration, _step, _step_jacobian)
+from validation.diagnosis.fit import (ATOL_CHI2, CONVERGED, MOTION_SHARE, NO_DESCENT, RETRY, RTOL, TRIAL_DAMPING,
+                                      TRIAL_SCALES, _after_iteration, _step, _step_jacobian)
 
 
 def _model(seed: int = 3, motion: int = 400, switched: int = 200, k: int = 3):
@@ -75,10 +75,10 @@ def test_a_search_stops_only_on_a_whole_jacobian():
     chi-square 36 times the optimum's."""
     cost = 4.255e5
     small = 0.5 * RTOL * cost
-    assert _after_iteration(True, SHORT, small, cost) == (None, False)      # the seed-22 stop
+    assert _after_iteration(True, SHORT, small, cost) == (RETRY, False)     # the seed-22 stop
     assert _after_iteration(False, SHORT, small, cost) == (CONVERGED, False)
-    assert _after_iteration(True, 0, 0.5 * ATOL_CHI2, 100.0) == (None, False)
-    assert _after_iteration(True, None, 0.0, cost) == (None, False)
+    assert _after_iteration(True, 0, 0.5 * ATOL_CHI2, 100.0) == (RETRY, False)
+    assert _after_iteration(True, None, 0.0, cost) == (RETRY, False)
     assert _after_iteration(False, None, 0.0, cost) == (NO_DESCENT, False)
 
 
@@ -88,3 +88,4 @@ def test_the_reference_columns_serve_while_a_full_step_wins():
     assert _after_iteration(True, 1, large, cost) == (None, True)
     assert _after_iteration(True, SHORT, large, cost) == (None, False)     # a short or long step: they mislead
     assert _after_iteration(False, 0, large, cost) == (None, False)
+    assert _after_iteration(False, SHORT, large, cost) == (None, False)

@@ -23,7 +23,7 @@ from validation.diagnosis import profile as P
 from validation.diagnosis.candidates import mechanism_candidates, recalibrations
 from validation.diagnosis.dataset import load_runs, observe
 from validation.diagnosis.evaluate import Evaluator
-from validation.diagnosis.fit import CONVERGED, ITERATION_CAP, NO_DESCENT, Fit, fit, refined
+from validation.diagnosis.fit import ATOL_CHI2, CONVERGED, ITERATION_CAP, NO_DESCENT, RTOL, Fit, fit, refined
 from validation.diagnosis.locate import noise_floors
 from validation.diagnosis.problem import Problem
 
@@ -255,7 +255,9 @@ def test_refined_finishes_a_fit_stopped_short(roll_only, candidates):
     assert abs(better.values[0] / f.values[0] - 1.0) < 0.03
     assert abs(better.values[0] / K_ROLL - 1.0) < 0.1
     assert better.refined and not f.refined
-    assert short.stopped == ITERATION_CAP and f.stopped in (CONVERGED, NO_DESCENT)
-    # a fit that stopped on a whole Jacobian is not refitted: the refit would take the same Jacobian again
+    assert short.stopped == ITERATION_CAP and f.stopped in (CONVERGED, NO_DESCENT) and f.finished
+    # a finished fit is not refitted (no replay); refitting it would gain no more than a converged search's last step
     count = problem.evaluator.count
     assert refined(problem, f) is f and problem.evaluator.count == count
+    again = fit(problem, f.candidates, list(f.values), delta0=f.delta, whole=True)
+    assert again.chi2 >= f.chi2 - max(2 * RTOL * f.chi2, 2 * ATOL_CHI2)

@@ -11,7 +11,9 @@ mispredicts a near-limit run by many noise floors, and the mechanism then soaks 
 Every evaluation replays every training run; the Jacobian's columns and the trial
 steps of one iteration each go to the evaluator in one batch, so they run in parallel.
 The search stops when the chi-square falls by less than :data:`RTOL` (or
-:data:`ATOL_CHI2`) in one iteration, or after :data:`MAX_ITERATIONS` unless it is still
+:data:`ATOL_CHI2`) in one iteration on a whole Jacobian (an iteration on the reference's
+recalibration columns that fails or converges is taken again on the whole one, even past the
+cap: :func:`_after_iteration`), or after :data:`MAX_ITERATIONS` unless it is still
 falling fast above the floor (then up to :data:`EXTRA_ITERATIONS` more: a large effect
 fitted from a baseline that had pushed a misfit to its limit walks a long valley back).
 
@@ -37,9 +39,9 @@ tire relaxation + aero drag, whose training runs spin, the fit with such steps c
 valley (1.70e6 -> stopped), and from the same point whole Jacobians at a fifth of those steps
 reached 1.8e4 in four iterations (the true vehicle's chi-square: 2.5e4). On the 12-run bench case
 the finer steps reach the same optimum (body mounts 2.5003e5 against 2.5005e5) in fewer replays.
-A hypothesis the verdict would reject only because its fit stayed above the floor is
-:func:`refined` first: fitted again from where it stopped with whole Jacobians at every
-iteration (no reference columns).
+A hypothesis the verdict would reject only because its fit stayed above the floor, when its
+search was cut short by the iteration cap, is :func:`refined` first: fitted again from where it
+stopped with whole Jacobians at every iteration (no reference columns).
 
 Confidence intervals here are the Gauss-Newton (linearised) ones from the final
 Jacobian, with the recalibrations' directions projected out and the residual variance
@@ -71,6 +73,7 @@ RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) be
 ATOL_CHI2 = 2.0
 CI_Z = 1.96              # 95 %
 CONVERGED, NO_DESCENT, ITERATION_CAP, FAR = "converged", "no descent", "iteration cap", "far"   # Fit.stopped
+RETRY = "retry"          # an iteration on the reference's columns to take again on the whole Jacobian
 TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
 TRIAL_SCALES = (1.0, 2.0)        # multiples of the step tried per iteration, in one batch (a large residual
                                  # makes Gauss-Newton steps short: the curvature it leaves out is big)
@@ -100,8 +103,14 @@ class Fit:
     jacobian: np.ndarray | None = None     # d(residual)/d(z, delta) at the optimum (prior rows included)
     sims: list | None = None               # the training replays at the optimum
     refined: bool = False                  # the optimum is :func:`refined`'s (whole Jacobians), not the first fit's
-    stopped: str = CONVERGED               # why the search stopped: CONVERGED or NO_DESCENT (on a whole
-                                           # Jacobian), ITERATION_CAP, or FAR (``far_after``)
+    stopped: str = ITERATION_CAP           # why the search stopped: CONVERGED or NO_DESCENT (on a whole
+                                           # Jacobian), ITERATION_CAP (the default: not known to be
+                                           # finished), or FAR (``far_after``)
+
+    @property
+    def finished(self) -> bool:
+        """The search stopped on a whole Jacobian: refitting would only continue a converged search."""
+        return self.stopped in (CONVERGED, NO_DESCENT)
 
     @property
     def name(self) -> str:
@@ -168,13 +177,14 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
     J = None
     reference = _reference_columns(problem, k) if k and not whole else None
     falling = math.inf   # share of the chi-square the last accepted step took
-    stopped = ITERATION_CAP
+    stopped, retry = ITERATION_CAP, False
     for iteration in range(max_iterations + EXTRA_ITERATIONS):
         s2 = cost / max(r.size - k - nR, 1)
         if far_after is not None and iteration >= far_after and s2 > BASELINE_FAR_S2:
             stopped = FAR
             break
-        if iteration >= max_iterations and not (falling > STILL_FALLING and EXPLAINED_S2 < s2 < EXTEND_BELOW_S2):
+        if iteration >= max_iterations and not retry and not (falling > STILL_FALLING
+                                                              and EXPLAINED_S2 < s2 < EXTEND_BELOW_S2):
             break
         # The recalibrations' columns are the reference fit's while they serve (they hardly depend
         # on the mechanism): an iteration then costs a replay per mechanism variable, not per variable.
@@ -199,9 +209,10 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
             falling = drop / cost
             z, (r, sims), cost = trials[best], results[best], costs[best]
         stop, keep = _after_iteration(on_reference, won, drop, cost)
-        if stop is not None:
+        if stop in (CONVERGED, NO_DESCENT):
             stopped = stop
             break
+        retry = stop == RETRY   # even past the iteration cap
         if not keep:
             reference = None
     J = model.completed(J)
@@ -213,8 +224,9 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
 
 
 def _after_iteration(on_reference: bool, won: int | None, drop: float, cost: float) -> tuple[str | None, bool]:
-    """What the search does after an iteration: (why it stops, or None; whether the reference's
-    recalibration columns still serve the next Jacobian).
+    """What the search does after an iteration: (CONVERGED or NO_DESCENT: it stops; RETRY: it takes
+    the iteration again on the whole Jacobian, even past the iteration cap; None: it goes on), and
+    whether the reference's recalibration columns still serve the next Jacobian.
 
     ``won`` is the index of the trial step that lowered the chi-square (None: none did), ``drop``
     by how much, to ``cost``. A search stops only on a whole Jacobian: an iteration on the
@@ -222,9 +234,9 @@ def _after_iteration(on_reference: bool, won: int | None, drop: float, cost: flo
     step that won on them with a small drop once stopped a steering-compliance fit at half its value).
     """
     if won is None:
-        return (None if on_reference else NO_DESCENT), False
+        return (RETRY if on_reference else NO_DESCENT), False
     if drop < RTOL * cost or drop < ATOL_CHI2:
-        return (None if on_reference else CONVERGED), False
+        return (RETRY if on_reference else CONVERGED), False
     # A step other than 1x/2x won (a long one along a valley, or a short one after an overshoot):
     # the reference's columns mislead; take the whole Jacobian from here on.
     return None, on_reference and won < len(TRIAL_SCALES)
@@ -232,9 +244,9 @@ def _after_iteration(on_reference: bool, won: int | None, drop: float, cost: flo
 
 def refined(problem: Problem, f: Fit) -> Fit:
     """``f`` fitted again from its optimum with whole Jacobians at every iteration; the better of
-    the two (its ``evaluations`` count both). A fit that stopped on a whole Jacobian (converged,
-    or no trial step descended) is returned as it is: the refit would take the same Jacobian again."""
-    if f.stopped in (CONVERGED, NO_DESCENT):
+    the two (its ``evaluations`` count both). A :attr:`Fit.finished` fit (its search stopped on a
+    whole Jacobian) is returned as it is: a refit would only continue a converged search."""
+    if f.finished:
         return f
     again = fit(problem, f.candidates, list(f.values), delta0=f.delta, whole=True)
     if again.chi2 < f.chi2:

@@ -20,7 +20,7 @@ from validation.diagnosis import verdict as V
 from validation.diagnosis.candidates import mechanism_candidates, recalibrations
 from validation.diagnosis.dataset import load_runs, observe, with_holdout
 from validation.diagnosis.evaluate import Evaluator
-from validation.diagnosis.fit import CONVERGED, NO_DESCENT, Fit, baseline, fit, refined
+from validation.diagnosis.fit import Fit, baseline, fit, refined
 from validation.diagnosis.locate import Finding, locate, noise_floors
 from validation.diagnosis.problem import Problem
 from validation.diagnosis.profile import profile_fit
@@ -139,10 +139,10 @@ def _scored(f: Fit, held: tuple, base: Scored, s2: float) -> Scored:
 def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list[Scored], say) -> Diagnosis:
     """Before a model is called unexplained for a fit that stayed above the floor, that fit, if its search
     was cut short (its iteration cap), is :func:`~.fit.refined`, re-scored, and the verdict decided again
-    on it. A fit that stopped on a whole Jacobian is left as it is: refitting would repeat it."""
+    on it. A :attr:`~.fit.Fit.finished` fit is left as it is: a refit would only continue a converged search."""
     h = dx.rejected[-1]
     before = h.fit.reduced_chi2(len(problem.recals))
-    if h.fit.stopped in (CONVERGED, NO_DESCENT):
+    if h.fit.finished:
         dx.reasons.insert(1, f"{h.fit.name}: its fit stopped at a reduced chi-square of {before:.2f} on a whole "
                              f"Jacobian ({h.fit.stopped}); not refitted")
         return dx
