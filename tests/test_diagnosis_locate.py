@@ -19,13 +19,14 @@ from trackreplay import catalog
 from validation.diagnosis.candidates import recalibrations
 from validation.diagnosis.dataset import Observation, RunInfo, load_runs, observe
 from validation.diagnosis.evaluate import Evaluator
-from validation.diagnosis.locate import locate, noise_floors
+from validation.diagnosis.locate import SPIN_SIDESLIP_RAD, locate, noise_floors, spin_findings
 from validation.diagnosis.pipeline import nominal_findings
 from validation.diagnosis.problem import Problem
 
 VALIDATION = Path(__file__).resolve().parents[1] / "datasets" / "expedition-2003-trc" / "validation"
 RUNS = ("002-swd-080.0deg-ccw-80kmh", "003-swd-100.0deg-ccw-80kmh", "004-swd-120.0deg-ccw-80kmh")
 YAW_RATE = catalog.get("yaw_rate").name
+SIDESLIP = catalog.get("sideslip_angle").name
 
 
 @pytest.fixture(scope="module")
@@ -72,3 +73,34 @@ def test_a_replay_that_diverged_at_once_is_left_out_not_a_crash():
     assert [f.size_sigmas for f in both] == pytest.approx([f.size_sigmas for f in alone])
     assert both[0].numbers["rms_residual"] == pytest.approx(float(np.sqrt(np.mean((0.5 * np.sin(t)) ** 2))))
 
+
+
+def _swd(path: str, split: str, peak_sideslip: float) -> Observation:
+    """A Sine with Dwell observation (steer start 1 s) whose recorded sideslip peaks at ``peak_sideslip``
+    (rad) 2.5 s in, in the dwell (1.71-2.93 s)."""
+    t = np.arange(0.0, 8.0, 0.02)
+    beta = peak_sideslip * np.exp(-((t - 2.5) / 0.6) ** 2)
+    return Observation(RunInfo(path, split, "off", "swd", "ccw", 220.0, 80.0), t, 0.0, 1.0,
+                       {SIDESLIP: beta, YAW_RATE: np.sin(t)}, {}, (0.1, 0.8))
+
+
+def test_a_run_that_spins_is_a_finding_of_its_own():
+    """A recording whose sideslip passes 0.35 rad is named, with its peak, time and split; the stable
+    runs beside it are not (the proof's ESC runs reach 0.25 rad)."""
+    runs = [_swd("a/007-swd.mcap", "train", 0.24), _swd("a/008-swd.mcap", "train", -0.70),
+            _swd("a/012-swd.mcap", "holdout", 0.05)]
+    (spin,) = spin_findings(runs)
+    assert spin.kind == "spin" and spin.channel == SIDESLIP and spin.size_sigmas == 0.0
+    assert list(spin.numbers["runs"]) == ["008-swd.mcap"]
+    assert spin.numbers["runs"]["008-swd.mcap"] == {"split": "train", "peak_rad": 0.7, "t_s": 2.5}
+    assert spin.window == "dwell"
+    assert "1 of 3 runs spin" in spin.description and "008-swd.mcap (train) 0.70 rad at 2.5 s" in spin.description
+    assert spin_findings([_swd("b.mcap", "train", SPIN_SIDESLIP_RAD * 0.99)]) == []
+    assert spin_findings([Observation(runs[0].info, runs[0].t, 0.0, 1.0, {YAW_RATE: runs[0].t}, {}, (0.1, 0.8))]) == []
+
+
+def test_the_shipped_runs_do_not_spin(interleaved):
+    observations, problem = interleaved
+    assert all(SIDESLIP in o.values for o in observations)
+    assert spin_findings(observations) == []
+    assert all(f.kind == "residual" for f in nominal_findings(problem))

@@ -8,13 +8,15 @@ steer (linear trend removed): what the sensor gives when nothing happens. A resi
 Findings are numbers: the recording-over-simulation gain and phase at the maneuver frequency
 (with their spread across runs), the RMS residual per maneuver window in noise-floor units, the
 transfer ratio and coherence per frequency band, and the residual per lateral-acceleration level,
-speed and braking state.
+speed and braking state. A run whose recording spins (:func:`spin_findings`) is a finding of its
+own: the replay past the tires' limit is where the model is least certain.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from scipy import signal
@@ -30,6 +32,8 @@ BANDS_HZ = ((0.0, 1.2), (1.2, 3.0), (3.0, 8.0))
 AY_LEVELS = ((0.0, 3.0), (3.0, 6.0), (6.0, math.inf))   # m/s^2
 SWD_FREQUENCY_HZ = 0.7
 BRAKING_PA = 1e5
+SPIN_SIDESLIP_RAD = 0.35   # |sideslip| past 20 deg: the car spins (the proof's stable ESC runs reach 0.25 rad)
+SIDESLIP = catalog.get("sideslip_angle").name
 
 
 @dataclass
@@ -43,10 +47,11 @@ class Finding:
     description: str
     size_sigmas: float = 0.0
     numbers: dict = field(default_factory=dict)
+    kind: str = "residual"      # or "spin": runs past the limit (:func:`spin_findings`), not a residual
 
     def to_json(self) -> dict:
         return {"channel": self.channel, "window": self.window, "band_hz": self.band_hz, "regime": self.regime,
-                "description": self.description, "size_sigmas": round(self.size_sigmas, 2),
+                "description": self.description, "kind": self.kind, "size_sigmas": round(self.size_sigmas, 2),
                 "numbers": self.numbers}
 
 
@@ -189,3 +194,33 @@ def locate(observations: list[Observation], sims: list[dict], floors: dict[str, 
         findings.append(Finding(name, worst_w, [worst_b[0], worst_b[1]], worst_r, desc, size, nums))
     findings.sort(key=lambda f: -f.size_sigmas)
     return findings
+
+
+def spin_findings(observations: list[Observation]) -> list[Finding]:
+    """One finding naming the runs whose recorded sideslip passes :data:`SPIN_SIDESLIP_RAD` (empty if none).
+
+    Such a run is fitted like any other, but its replay leans on the tires past saturation,
+    where a small misfit of grip becomes a large one of heading, and it weighs heavily in the fit.
+    """
+    spun = []
+    for ob in observations:
+        beta = np.abs(ob.values.get(SIDESLIP, np.empty(0)))
+        if not np.isfinite(beta).any():
+            continue
+        i = int(np.nanargmax(beta))
+        if beta[i] > SPIN_SIDESLIP_RAD:
+            t = float(ob.t[i])
+            window = next((w for w, (a, z) in windows(ob).items() if a <= t < z), "all")
+            spun.append((ob, float(beta[i]), t, window))
+    if not spun:
+        return []
+    runs = "; ".join(f"{Path(ob.info.path).name} ({ob.info.split}) {b:.2f} rad at {t:.1f} s" for ob, b, t, _ in spun)
+    desc = (f"{len(spun)} of {len(observations)} runs spin in the recording (|sideslip| past "
+            f"{SPIN_SIDESLIP_RAD:g} rad): {runs}; their replays lean on the tires past the limit, where the "
+            "model is least certain and a small misfit of grip becomes a large one of heading")
+    numbers = {"threshold_rad": SPIN_SIDESLIP_RAD,
+               "runs": {Path(ob.info.path).name: {"split": ob.info.split, "peak_rad": round(b, 4), "t_s": round(t, 3)}
+                        for ob, b, t, _ in spun}}
+    worst = max(spun, key=lambda x: x[1])
+    return [Finding(SIDESLIP, worst[3], [BANDS_HZ[0][0], BANDS_HZ[-1][1]], f"|sideslip| > {SPIN_SIDESLIP_RAD:g} rad (spin)",
+                    desc, 0.0, numbers, kind="spin")]

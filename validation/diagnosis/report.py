@@ -96,7 +96,8 @@ def write_json(dx, path, augmented_path: str | None) -> None:
 def sentences(dx) -> list[str]:
     """One plain sentence per finding, then the conclusion."""
     out = []
-    for f in dx.findings[:6]:
+    residual = [f for f in dx.findings if f.kind == "residual"]
+    for f in residual[:6]:
         n = f.numbers
         s = f"{f.channel.replace('_', ' ').capitalize()}: the residual is {f.size_sigmas:.1f} times the noise floor"
         if "gain" in n:
@@ -105,11 +106,12 @@ def sentences(dx) -> list[str]:
                   f"model (±{100 * n['gain_se']:.0f} %), phase {n['phase_deg']:+.0f} deg")
         s += f", most in the {f.window} window and at {f.regime}."
         out.append(s)
+    out += [f"{f.description[0].upper()}{f.description[1:]}." for f in dx.findings if f.kind == "spin"]
     if dx.verdict == "none":
         out.append("Nothing stands above the noise floor once mass, CG height, yaw inertia and friction are "
                    "recalibrated: no missing mechanism is needed.")
     elif dx.verdict == "unexplained":
-        where = ", ".join(f.channel for f in dx.findings[:3]) or "no channel"
+        where = ", ".join(f.channel for f in residual[:3]) or "no channel"
         out.append(f"The residual stays structured (in {where}) and no candidate brings it to the noise floor: "
                    "it is left unexplained rather than forced onto a name.")
     else:
@@ -160,7 +162,7 @@ def overlays(dx, channels: list[str]):
 
 
 def plot_channels(dx) -> list[str]:
-    chans = [f.channel for f in dx.findings[:PLOT_CHANNELS]]
+    chans = [f.channel for f in dx.findings if f.kind == "residual"][:PLOT_CHANNELS]
     for c in ("roll_angle", "yaw_rate", "lateral_acceleration"):
         if len(chans) < PLOT_CHANNELS and c in dx.problem.channels and c not in chans:
             chans.append(c)
