@@ -229,7 +229,7 @@ def verify_dataset(path) -> Verification:
     listed = {Path(r.file).as_posix() for r in m.runs}
     root = Path(m.root)
     # a campaign being added to the dataset now is staged inside it (trackreplay.errors.is_staging)
-    unlisted = sorted(p.relative_to(root).as_posix() for p in root.rglob("*.mcap")
-                      if p.relative_to(root).as_posix() not in listed
-                      and not any(is_staging(part) for part in p.relative_to(root).parts))
+    found = (p.relative_to(root) for p in root.rglob("*.mcap"))
+    unlisted = sorted(rel.as_posix() for rel in found
+                      if rel.as_posix() not in listed and not any(is_staging(part) for part in rel.parts))
     return Verification(tuple(ok), tuple(changed), tuple(missing), tuple(unlisted))
