@@ -8,22 +8,21 @@ steer (linear trend removed): what the sensor gives when nothing happens. A resi
 Findings are numbers: the recording-over-simulation gain and phase at the maneuver frequency
 (with their spread across runs), the RMS residual per maneuver window in noise-floor units, the
 transfer ratio and coherence per frequency band, and the residual per lateral-acceleration level,
-speed and braking state. A run whose recording spins (:func:`spin_findings`) is a finding of its
-own: the replay past the tires' limit is where the model is least certain.
+speed and braking state. The runs whose recordings go past the limit (:func:`limit_findings`) are a
+finding of their own: the replay past the tires' limit is where the model is least certain.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy import signal
 
 from trackreplay import catalog
 from validation.compare.metrics import gain_phase, nrmse
-from validation.diagnosis.dataset import EVAL_RATE_HZ, LATERAL_ACCELERATION, Observation
+from validation.diagnosis.dataset import EVAL_RATE_HZ, LATERAL_ACCELERATION, SPEED, Observation
 
 # Floors below which a noise estimate is not trusted (quantisation and numerics), per unit.
 MIN_FLOOR = {"rad/s": 2e-4, "rad": 1e-4, "m/s^2": 4e-3, "m/s": 2e-3, "Pa": 2e3}
@@ -32,7 +31,11 @@ BANDS_HZ = ((0.0, 1.2), (1.2, 3.0), (3.0, 8.0))
 AY_LEVELS = ((0.0, 3.0), (3.0, 6.0), (6.0, math.inf))   # m/s^2
 SWD_FREQUENCY_HZ = 0.7
 BRAKING_PA = 1e5
-SPIN_SIDESLIP_RAD = 0.35   # |sideslip| past 20 deg: the car spins (the proof's stable ESC runs reach 0.25 rad)
+# Past the limit: |sideslip| above 20 deg held 0.1 s (the proof's stable ESC runs reach 0.25 rad; the
+# studies count a spin only from 45 deg, validation.studies.settings, but a fit is uncertain well before)
+LIMIT_SIDESLIP_RAD = 0.35
+LIMIT_HOLD_S = 0.1
+LIMIT_MIN_SPEED_MPS = 5.0
 SIDESLIP = catalog.get("sideslip_angle").name
 
 
@@ -47,7 +50,7 @@ class Finding:
     description: str
     size_sigmas: float = 0.0
     numbers: dict = field(default_factory=dict)
-    kind: str = "residual"      # or "spin": runs past the limit (:func:`spin_findings`), not a residual
+    kind: str = "residual"      # or "limit": the runs past the limit (:func:`limit_findings`), not a residual
 
     def to_json(self) -> dict:
         return {"channel": self.channel, "window": self.window, "band_hz": self.band_hz, "regime": self.regime,
@@ -196,31 +199,47 @@ def locate(observations: list[Observation], sims: list[dict], floors: dict[str, 
     return findings
 
 
-def spin_findings(observations: list[Observation]) -> list[Finding]:
-    """One finding naming the runs whose recorded sideslip passes :data:`SPIN_SIDESLIP_RAD` (empty if none).
+def limit_findings(observations: list[Observation]) -> list[Finding]:
+    """One finding naming the runs whose recording goes past the limit (empty if none does).
 
-    Such a run is fitted like any other, but its replay leans on the tires past saturation,
-    where a small misfit of grip becomes a large one of heading, and it weighs heavily in the fit.
+    Past the limit: the recorded sideslip stays above :data:`LIMIT_SIDESLIP_RAD` for at least
+    :data:`LIMIT_HOLD_S` after the steer starts, at more than :data:`LIMIT_MIN_SPEED_MPS` (a
+    single spike, or atan(vy/vx) at walking pace, is not a slide). Such a run is fitted like any
+    other, but its replay leans on the tires past saturation, where a small misfit of grip becomes
+    a large one of heading, and it weighs heavily in the fit. Runs without a recorded sideslip are
+    not counted (many track logs have no optical or INS sideslip).
     """
-    spun = []
-    for ob in observations:
-        beta = np.abs(ob.values.get(SIDESLIP, np.empty(0)))
-        if not np.isfinite(beta).any():
-            continue
-        i = int(np.nanargmax(beta))
-        if beta[i] > SPIN_SIDESLIP_RAD:
-            t = float(ob.t[i])
-            window = next((w for w, (a, z) in windows(ob).items() if a <= t < z), "all")
-            spun.append((ob, float(beta[i]), t, window))
-    if not spun:
+    measured = [ob for ob in observations if SIDESLIP in ob.values]
+    past = [p for p in (_past_limit(ob) for ob in measured) if p is not None]
+    if not past:
         return []
-    runs = "; ".join(f"{Path(ob.info.path).name} ({ob.info.split}) {b:.2f} rad at {t:.1f} s" for ob, b, t, _ in spun)
-    desc = (f"{len(spun)} of {len(observations)} runs spin in the recording (|sideslip| past "
-            f"{SPIN_SIDESLIP_RAD:g} rad): {runs}; their replays lean on the tires past the limit, where the "
-            "model is least certain and a small misfit of grip becomes a large one of heading")
-    numbers = {"threshold_rad": SPIN_SIDESLIP_RAD,
-               "runs": {Path(ob.info.path).name: {"split": ob.info.split, "peak_rad": round(b, 4), "t_s": round(t, 3)}
-                        for ob, b, t, _ in spun}}
-    worst = max(spun, key=lambda x: x[1])
-    return [Finding(SIDESLIP, worst[3], [BANDS_HZ[0][0], BANDS_HZ[-1][1]], f"|sideslip| > {SPIN_SIDESLIP_RAD:g} rad (spin)",
-                    desc, 0.0, numbers, kind="spin")]
+    runs = "; ".join(f"{p['run']} ({p['split']}) {abs(p['peak_rad']):.2f} rad {p['t_after_steer_s']:.1f} s after "
+                     f"the steer start, in the {p['window']} window" for p in past)
+    desc = (f"{len(past)} of {len(measured)} runs with a recorded sideslip go past the limit (|sideslip| above "
+            f"{LIMIT_SIDESLIP_RAD:g} rad for {LIMIT_HOLD_S:g} s or more): {runs}; their replays lean on the tires "
+            "past saturation, where the model is least certain and a small misfit of grip becomes a large one "
+            "of heading")
+    worst = max(past, key=lambda p: abs(p["peak_rad"]))
+    return [Finding(SIDESLIP, worst["window"], [BANDS_HZ[0][0], BANDS_HZ[-1][1]],
+                    f"|sideslip| > {LIMIT_SIDESLIP_RAD:g} rad (past the limit)", desc, 0.0,
+                    {"threshold_rad": LIMIT_SIDESLIP_RAD, "hold_s": LIMIT_HOLD_S, "runs": past}, kind="limit")]
+
+
+def _past_limit(ob: Observation) -> dict | None:
+    """The run's largest sustained sideslip past the limit after the steer start, or None."""
+    beta = ob.values[SIDESLIP]
+    speed = ob.values.get(SPEED)
+    hold = max(int(round(LIMIT_HOLD_S * EVAL_RATE_HZ)), 1)
+    above = np.isfinite(beta) & (np.abs(np.nan_to_num(beta)) > LIMIT_SIDESLIP_RAD) & (ob.t >= ob.steer_start)
+    if speed is not None:
+        above &= np.nan_to_num(speed) > LIMIT_MIN_SPEED_MPS
+    # samples that end a stretch of ``hold`` samples all above the limit
+    sustained = np.convolve(above.astype(int), np.ones(hold, int), mode="full")[:above.size] >= hold
+    if not sustained.any():
+        return None
+    inside = np.convolve(sustained.astype(int), np.ones(hold, int), mode="full")[hold - 1:hold - 1 + above.size] > 0
+    i = int(np.argmax(np.where(inside, np.abs(np.nan_to_num(beta)), -1.0)))
+    t = float(ob.t[i])
+    starts = [(a, w) for w, (a, _z) in windows(ob).items() if a <= t]
+    return {"run": ob.info.label, "path": ob.info.path, "split": ob.info.split, "peak_rad": round(float(beta[i]), 4),
+            "t_after_steer_s": round(t - ob.steer_start, 3), "window": max(starts)[1] if starts else "all"}

@@ -21,7 +21,7 @@ from validation.diagnosis.candidates import mechanism_candidates, recalibrations
 from validation.diagnosis.dataset import load_runs, observe, with_holdout
 from validation.diagnosis.evaluate import Evaluator
 from validation.diagnosis.fit import Fit, baseline, fit, refined
-from validation.diagnosis.locate import Finding, locate, noise_floors, spin_findings
+from validation.diagnosis.locate import Finding, limit_findings, locate, noise_floors
 from validation.diagnosis.problem import Problem
 from validation.diagnosis.profile import profile_fit
 from validation.diagnosis.rank import Scored, channel_nrmse, delta_ic, heldout, overdispersion
@@ -167,10 +167,10 @@ def _refine_rejected(problem: Problem, dx: Diagnosis, base: Scored, scored: list
 def nominal_findings(problem: Problem) -> list[Finding]:
     """Where the nominal replays miss, each recording against its own replay (the splits of a file
     list or a manifest interleave: the replays are held train first, then held out), and the runs
-    that spin."""
+    past the limit."""
     observations = problem.train + problem.holdout
     return (locate(observations, problem.sims_nominal_train + problem.sims_nominal_holdout, problem.floors)
-            + spin_findings(observations))
+            + limit_findings(observations))
 
 
 def named(dx: Diagnosis) -> list[Scored]:

@@ -106,7 +106,7 @@ def sentences(dx) -> list[str]:
                   f"model (±{100 * n['gain_se']:.0f} %), phase {n['phase_deg']:+.0f} deg")
         s += f", most in the {f.window} window and at {f.regime}."
         out.append(s)
-    out += [f"{f.description[0].upper()}{f.description[1:]}." for f in dx.findings if f.kind == "spin"]
+    out += [f"{f.description[0].upper()}{f.description[1:]}." for f in dx.findings if f.kind == "limit"]
     if dx.verdict == "none":
         out.append("Nothing stands above the noise floor once mass, CG height, yaw inertia and friction are "
                    "recalibrated: no missing mechanism is needed.")
