@@ -163,7 +163,7 @@ def overlays(dx, channels: list[str]):
 
 def plot_channels(dx) -> list[str]:
     chans = [f.channel for f in dx.findings if f.kind == "residual"][:PLOT_CHANNELS]
-    for c in ("roll_angle", "yaw_rate", "lateral_acceleration"):
+    for c in (catalog.get(n).name for n in ("roll_angle", "yaw_rate", "lateral_acceleration")):
         if len(chans) < PLOT_CHANNELS and c in dx.problem.channels and c not in chans:
             chans.append(c)
     return chans
