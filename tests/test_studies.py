@@ -323,3 +323,11 @@ def test_cli_study_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, argv, 
     err = capsys.readouterr().err
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_plotted_channel_the_catalog_does_not_have_is_an_error_not_an_empty_plot():
+    from validation.studies import plots
+
+    with pytest.raises(KeyError, match="closest catalog names: yaw_rate"):
+        plots.channel("yaw_rat")
+    assert plots.channel("damper_force_fl") is not None

@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from trackreplay import catalog
 from trackreplay.errors import atomic_output
 from validation.fmvss126.procedure import RunData
 from validation.studies.measures import CORNERS, RunMeasures
@@ -80,7 +81,9 @@ def time_histories(path, title: str, ylabel: str, series: Callable[[RunData], np
 
 
 def channel(name: str, scale: float = 1.0) -> Callable[[RunData], np.ndarray | None]:
-    """A series getter: catalog channel ``name`` times ``scale`` (None when the run lacks it)."""
+    """A series getter: catalog channel ``name`` times ``scale`` (None when the run lacks it; a name
+    the catalog does not have is an error here, not a plot left empty)."""
+    name = catalog.get(name).name
     def get(run: RunData):
         return run.frame[name].to_numpy() * scale if name in run.frame else None
     return get
