@@ -77,7 +77,6 @@ def test_a_replay_that_diverged_at_once_is_left_out_not_a_crash():
     assert both[0].numbers["rms_residual"] == pytest.approx(float(np.sqrt(np.mean((0.5 * np.sin(t)) ** 2))))
 
 
-
 def _swd(path: str, split: str, peak_sideslip: float, at: float = 2.5, width: float = 0.6,
          speed: float = 22.0) -> Observation:
     """A Sine with Dwell observation (steer start 1 s, 50 Hz) whose recorded sideslip peaks at

@@ -73,6 +73,7 @@ RTOL = 1e-3              # chi-square drop (relative, or absolute: ATOL_CHI2) be
 ATOL_CHI2 = 2.0
 CI_Z = 1.96              # 95 %
 CONVERGED, NO_DESCENT, ITERATION_CAP, FAR = "converged", "no descent", "iteration cap", "far"   # Fit.stopped
+FINISHED = (CONVERGED, NO_DESCENT)   # stops on a whole Jacobian
 RETRY = "retry"          # an iteration on the reference's columns to take again on the whole Jacobian
 TRIAL_DAMPING = 1e-3     # Marquardt damping (relative to diag(J'J)) of the step
 TRIAL_SCALES = (1.0, 2.0)        # multiples of the step tried per iteration, in one batch (a large residual
@@ -110,7 +111,7 @@ class Fit:
     @property
     def finished(self) -> bool:
         """The search stopped on a whole Jacobian: refitting would only continue a converged search."""
-        return self.stopped in (CONVERGED, NO_DESCENT)
+        return self.stopped in FINISHED
 
     @property
     def name(self) -> str:
@@ -209,7 +210,7 @@ def fit(problem: Problem, candidates: list[Candidate], start: list[float], *,
             falling = drop / cost
             z, (r, sims), cost = trials[best], results[best], costs[best]
         stop, keep = _after_iteration(on_reference, won, drop, cost)
-        if stop in (CONVERGED, NO_DESCENT):
+        if stop in FINISHED:
             stopped = stop
             break
         retry = stop == RETRY   # even past the iteration cap

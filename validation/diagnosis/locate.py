@@ -37,6 +37,7 @@ LIMIT_SIDESLIP_RAD = 0.35
 LIMIT_HOLD_S = 0.1
 LIMIT_MIN_SPEED_MPS = 5.0
 SIDESLIP = catalog.get("sideslip_angle").name
+RESIDUAL, LIMIT = "residual", "limit"   # Finding.kind
 
 
 @dataclass
@@ -50,7 +51,7 @@ class Finding:
     description: str
     size_sigmas: float = 0.0
     numbers: dict = field(default_factory=dict)
-    kind: str = "residual"      # or "limit": the runs past the limit (:func:`limit_findings`), not a residual
+    kind: str = RESIDUAL        # or LIMIT: the runs past the limit (:func:`limit_findings`), not a residual
 
     def to_json(self) -> dict:
         return {"channel": self.channel, "window": self.window, "band_hz": self.band_hz, "regime": self.regime,
@@ -222,7 +223,7 @@ def limit_findings(observations: list[Observation]) -> list[Finding]:
     worst = max(past, key=lambda p: abs(p["peak_rad"]))
     return [Finding(SIDESLIP, worst["window"], [BANDS_HZ[0][0], BANDS_HZ[-1][1]],
                     f"|sideslip| > {LIMIT_SIDESLIP_RAD:g} rad (past the limit)", desc, 0.0,
-                    {"threshold_rad": LIMIT_SIDESLIP_RAD, "hold_s": LIMIT_HOLD_S, "runs": past}, kind="limit")]
+                    {"threshold_rad": LIMIT_SIDESLIP_RAD, "hold_s": LIMIT_HOLD_S, "runs": past}, kind=LIMIT)]
 
 
 def _past_limit(ob: Observation) -> dict | None:

@@ -15,6 +15,7 @@ import numpy as np
 
 from trackreplay import catalog
 from trackreplay.errors import atomic_output
+from validation.diagnosis.locate import LIMIT, RESIDUAL
 
 PLOT_CHANNELS = 4
 
@@ -96,7 +97,7 @@ def write_json(dx, path, augmented_path: str | None) -> None:
 def sentences(dx) -> list[str]:
     """One plain sentence per finding, then the conclusion."""
     out = []
-    residual = [f for f in dx.findings if f.kind == "residual"]
+    residual = [f for f in dx.findings if f.kind == RESIDUAL]
     for f in residual[:6]:
         n = f.numbers
         s = f"{f.channel.replace('_', ' ').capitalize()}: the residual is {f.size_sigmas:.1f} times the noise floor"
@@ -106,7 +107,7 @@ def sentences(dx) -> list[str]:
                   f"model (±{100 * n['gain_se']:.0f} %), phase {n['phase_deg']:+.0f} deg")
         s += f", most in the {f.window} window and at {f.regime}."
         out.append(s)
-    out += [f"{f.description[0].upper()}{f.description[1:]}." for f in dx.findings if f.kind == "limit"]
+    out += [f"{f.description[0].upper()}{f.description[1:]}." for f in dx.findings if f.kind == LIMIT]
     if dx.verdict == "none":
         out.append("Nothing stands above the noise floor once mass, CG height, yaw inertia and friction are "
                    "recalibrated: no missing mechanism is needed.")
@@ -162,7 +163,7 @@ def overlays(dx, channels: list[str]):
 
 
 def plot_channels(dx) -> list[str]:
-    chans = [f.channel for f in dx.findings if f.kind == "residual"][:PLOT_CHANNELS]
+    chans = [f.channel for f in dx.findings if f.kind == RESIDUAL][:PLOT_CHANNELS]
     for c in (catalog.get(n).name for n in ("roll_angle", "yaw_rate", "lateral_acceleration")):
         if len(chans) < PLOT_CHANNELS and c in dx.problem.channels and c not in chans:
             chans.append(c)
